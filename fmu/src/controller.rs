@@ -1,0 +1,295 @@
+//! The PRNN-ABC controller: backstepping terms, QP, PRNN and RLS put together as a sampled-data
+//! controller that allocates nothing per step.
+//!
+//! # Sampled-data semantics
+//! At a sample time `t` with inputs `x(t)` and reference `r(t)`:
+//! - [`Controller::outputs`] is a pure function of the inputs, `phi(t)` and the current estimates:
+//!   `u_prnn = (phi - P)/Q` (eq. 32), the applied `u = PR(u_prnn)` (ERRATA B.2) and
+//!   `u_qp = clip(-P/Q)` (ERRATA B.3);
+//! - [`Controller::step`] then integrates `phi` exactly over `[t, t+h]` with the same `P`, `Q`
+//!   (ERRATA B.4), updates the estimator with the interval that ended at `t`, and remembers the
+//!   sample and the applied force for the next update.
+
+use crate::backstepping::{self, BacksteppingTerms, Reference};
+use crate::error::ParamError;
+use crate::model::{a_from_theta, b_from_theta, ModelParams, PoleState, Theta};
+use crate::prnn;
+use crate::qp::Qp;
+use crate::rls::{regressor, Rls, RlsMode, RlsParams};
+
+/// Where the estimator takes the angular acceleration `x2'` from (ERRATA B.6).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum AccelerationSource {
+    /// `(x2(t) - x2(t-h)) / h` over the actual last step, with the regressor at the midpoint
+    /// state and the force that acted over that step (the default).
+    #[default]
+    FiniteDifference = 0,
+    /// The measured input `x2_dot`, with the regressor at the current state and the force held
+    /// over the last step.
+    Measured = 1,
+}
+
+/// The initial value of the network state `phi` (ERRATA B.1).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum PhiStart {
+    /// `phi(0) = 0`, as the paper implies: the first output is the unconstrained `-P/Q`.
+    Zero = 0,
+    /// `phi(0) = phi*(x0)`, the equilibrium for the initial state: no initial bound violation
+    /// of `u_prnn` (the default).
+    #[default]
+    Warm = 1,
+}
+
+/// All controller parameters, with the defaults of the project.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ControllerParams {
+    /// Backstepping gain `c1` in 1/s; typical 5.
+    pub c1: f64,
+    /// Backstepping gain `c2` in 1/s; typical 5.
+    pub c2: f64,
+    /// Tracking weight `T` of the cost (eq. 19), dimensionless; typical 1.
+    pub t: f64,
+    /// Effort weight `R` of the cost (eq. 19) in (rad/s^2)^2/N^2; typical 0.01.
+    pub r: f64,
+    /// Network rate `lambda = 1/vartheta` in 1/s (ERRATA 6); typical 1000.
+    pub prnn_rate: f64,
+    /// Lower force bound in N; typical -10.
+    pub u_min: f64,
+    /// Upper force bound in N; typical 10.
+    pub u_max: f64,
+    /// The controller's model (and the estimator's initial values).
+    pub model: ModelParams,
+    /// Estimator settings.
+    pub rls: RlsParams,
+    /// Source of the acceleration for the estimator.
+    pub acceleration_source: AccelerationSource,
+    /// Initial network state.
+    pub phi_start: PhiStart,
+}
+
+impl Default for ControllerParams {
+    fn default() -> Self {
+        Self {
+            c1: 5.0,
+            c2: 5.0,
+            t: 1.0,
+            r: 0.01,
+            prnn_rate: 1000.0,
+            u_min: -10.0,
+            u_max: 10.0,
+            model: ModelParams::default(),
+            rls: RlsParams::default(),
+            acceleration_source: AccelerationSource::default(),
+            phi_start: PhiStart::default(),
+        }
+    }
+}
+
+impl ControllerParams {
+    /// Checks the gains and bounds that may change between steps: `c1, c2, T, R, prnn_rate > 0`,
+    /// `u_min < u_max`, all finite.
+    pub fn validate_tunable(&self) -> Result<(), ParamError> {
+        for (name, v) in [
+            ("c1", self.c1),
+            ("c2", self.c2),
+            ("T", self.t),
+            ("R", self.r),
+            ("prnn_rate", self.prnn_rate),
+        ] {
+            ParamError::check_positive(name, v)?;
+        }
+        ParamError::check_finite("u_min", self.u_min)?;
+        ParamError::check_finite("u_max", self.u_max)?;
+        if self.u_min >= self.u_max {
+            return Err(ParamError::new(
+                "u_max",
+                self.u_max,
+                &format!("must be > u_min = {}", self.u_min),
+            ));
+        }
+        Ok(())
+    }
+
+    /// Checks every parameter (see [`ControllerParams::validate_tunable`],
+    /// [`ModelParams::validate`], [`RlsParams::validate`]); in robust mode the initial estimates
+    /// must lie inside the projection box.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        self.validate_tunable()?;
+        self.model.validate()?;
+        self.rls.validate()?;
+        if self.rls.mode == RlsMode::Robust {
+            let th = self.model.theta();
+            for (name, v, lo, hi) in [
+                ("l", th[1], self.rls.theta2_min, self.rls.theta2_max),
+                ("m_c", th[2], self.rls.theta3_min, self.rls.theta3_max),
+            ] {
+                if !(lo..=hi).contains(&v) {
+                    let value = if name == "l" {
+                        self.model.l
+                    } else {
+                        self.model.m_c
+                    };
+                    return Err(ParamError::new(
+                        name,
+                        value,
+                        &format!(
+                            "gives an initial estimate {v} outside the projection box [{lo}, {hi}]"
+                        ),
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The controller's inputs at a sample time.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Inputs {
+    /// Measured pole angle in rad.
+    pub x1: f64,
+    /// Measured pole angular velocity in rad/s.
+    pub x2: f64,
+    /// Measured angular acceleration in rad/s^2 (used only with [`AccelerationSource::Measured`]).
+    pub x2_dot: f64,
+    /// Reference and its derivatives.
+    pub reference: Reference,
+}
+
+/// The controller's outputs at a sample time.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Outputs {
+    /// Applied force `PR((phi - P)/Q)` in N, always within `[u_min, u_max]`.
+    pub u: f64,
+    /// Raw network output `(phi - P)/Q` in N (eq. 32).
+    pub u_prnn: f64,
+    /// Exact QP solution `clip(-P/Q)` in N with the current estimates.
+    pub u_qp: f64,
+    /// Network state `phi`.
+    pub phi: f64,
+    /// Backstepping terms (S1 in rad, S2 in rad/s, V).
+    pub terms: BacksteppingTerms,
+    /// Current estimates `theta-hat`.
+    pub theta: Theta,
+}
+
+/// The sample remembered for the next estimator update.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sample {
+    /// Pole angle in rad.
+    pub x1: f64,
+    /// Pole angular velocity in rad/s.
+    pub x2: f64,
+    /// Force applied from this sample on, in N.
+    pub u: f64,
+    /// Length of the step that followed the sample, in s.
+    pub h: f64,
+}
+
+/// The controller: parameters and the complete dynamic state.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Controller {
+    /// Parameters (validated at construction).
+    pub params: ControllerParams,
+    /// Network state `phi`.
+    pub phi: f64,
+    /// Estimator.
+    pub rls: Rls,
+    /// The last sample, if a step has been taken.
+    pub previous: Option<Sample>,
+}
+
+impl Controller {
+    /// A controller with validated parameters, `phi = 0` and the estimates at the model values.
+    pub fn new(params: ControllerParams) -> Result<Self, ParamError> {
+        params.validate()?;
+        Ok(Self {
+            params,
+            phi: 0.0,
+            rls: Rls::new(params.rls, params.model.theta()),
+            previous: None,
+        })
+    }
+
+    /// Sets the initial network state for the first inputs according to `phi_start`.
+    pub fn initialize(&mut self, inputs: &Inputs) {
+        self.phi = match self.params.phi_start {
+            PhiStart::Zero => 0.0,
+            PhiStart::Warm => prnn::equilibrium(&self.qp(inputs).1),
+        };
+    }
+
+    /// The backstepping terms and the QP for `inputs` with the current estimates.
+    pub fn qp(&self, inputs: &Inputs) -> (BacksteppingTerms, Qp) {
+        let p = &self.params;
+        let x = PoleState {
+            x1: inputs.x1,
+            x2: inputs.x2,
+        };
+        let theta = &self.rls.theta;
+        let a = a_from_theta(theta, p.model.g, x);
+        let b = b_from_theta(theta, x);
+        let terms = backstepping::terms(inputs.x1, inputs.x2, &inputs.reference, a, p.c1, p.c2);
+        (terms, Qp::new(b, terms.e, p.t, p.r, p.u_min, p.u_max))
+    }
+
+    /// The outputs for `inputs` at the current state (pure).
+    pub fn outputs(&self, inputs: &Inputs) -> Outputs {
+        let (terms, qp) = self.qp(inputs);
+        let u_prnn = prnn::raw_output(self.phi, &qp);
+        Outputs {
+            u: qp.project(u_prnn),
+            u_prnn,
+            u_qp: qp.solution(),
+            phi: self.phi,
+            terms,
+            theta: self.rls.theta,
+        }
+    }
+
+    /// Advances the controller over `[t, t+h]` from the inputs at `t` (`h` in s, > 0): the exact
+    /// network flow with `P`, `Q` frozen at `t`, then the estimator update for the step that
+    /// ended at `t`.
+    pub fn step(&mut self, inputs: &Inputs, h: f64) {
+        let (_, qp) = self.qp(inputs);
+        let u = qp.project(prnn::raw_output(self.phi, &qp));
+        self.phi = prnn::flow(self.phi, &qp, self.params.prnn_rate, h);
+        if let Some(prev) = self.previous {
+            let g = self.params.model.g;
+            let pi_y = match self.params.acceleration_source {
+                AccelerationSource::FiniteDifference => {
+                    let y = (inputs.x2 - prev.x2) / prev.h;
+                    let x1m = 0.5 * (inputs.x1 + prev.x1);
+                    let x2m = 0.5 * (inputs.x2 + prev.x2);
+                    (regressor(y, x1m, x2m, prev.u, g), y)
+                }
+                AccelerationSource::Measured => {
+                    let y = inputs.x2_dot;
+                    (regressor(y, inputs.x1, inputs.x2, prev.u, g), y)
+                }
+            };
+            self.rls.update(pi_y.1, &pi_y.0);
+        }
+        self.previous = Some(Sample {
+            x1: inputs.x1,
+            x2: inputs.x2,
+            u,
+            h,
+        });
+    }
+
+    /// Replaces the tunable gains and bounds (validated first; on error nothing changes).
+    pub fn set_tunable(&mut self, tunable: &ControllerParams) -> Result<(), ParamError> {
+        let mut p = self.params;
+        p.c1 = tunable.c1;
+        p.c2 = tunable.c2;
+        p.t = tunable.t;
+        p.r = tunable.r;
+        p.prnn_rate = tunable.prnn_rate;
+        p.u_min = tunable.u_min;
+        p.u_max = tunable.u_max;
+        p.validate_tunable()?;
+        self.params = p;
+        Ok(())
+    }
+}

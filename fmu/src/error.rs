@@ -1,0 +1,56 @@
+//! Errors of the pure controller modules.
+
+use std::fmt;
+
+/// An invalid parameter: its name, its value and the rule it breaks.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ParamError {
+    /// The parameter's name, as in the FMU's variable table (e.g. `c1`, `u_min`).
+    pub name: String,
+    /// The rejected value.
+    pub value: f64,
+    /// The rule the value breaks, e.g. "must be > 0".
+    pub rule: String,
+}
+
+impl ParamError {
+    /// A new error for parameter `name` with value `value` breaking `rule`.
+    pub fn new(name: &str, value: f64, rule: &str) -> Self {
+        Self {
+            name: name.to_owned(),
+            value,
+            rule: rule.to_owned(),
+        }
+    }
+
+    /// Rejects a value that is NaN or infinite.
+    pub fn check_finite(name: &str, value: f64) -> Result<(), Self> {
+        if value.is_finite() {
+            Ok(())
+        } else {
+            Err(Self::new(name, value, "must be finite"))
+        }
+    }
+
+    /// Rejects a value that is not finite or not strictly positive.
+    pub fn check_positive(name: &str, value: f64) -> Result<(), Self> {
+        Self::check_finite(name, value)?;
+        if value > 0.0 {
+            Ok(())
+        } else {
+            Err(Self::new(name, value, "must be > 0"))
+        }
+    }
+}
+
+impl fmt::Display for ParamError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "invalid parameter {} = {}: {}",
+            self.name, self.value, self.rule
+        )
+    }
+}
+
+impl std::error::Error for ParamError {}

@@ -1,0 +1,130 @@
+//! The analytic cart-pole (paper eq. 1-3) against the rigid-body mechanics it stands for: a
+//! Lagrangian derivation solved numerically, energy, momentum and the upright equilibrium.
+
+use nalgebra::{Matrix2, Vector2};
+use prnn_abc::model::{CartPoleState, ModelParams, PoleState};
+use prnn_abc::plant::{AnalyticPlant, Plant};
+
+/// Accelerations from the Lagrangian of a cart (mass mc) with a uniform rod (mass m, half-length
+/// l, inertia m l^2/3 about its centre), solved as a 2x2 linear system: the mass matrix times
+/// (xc'', x1'') equals the generalised forces. `tau` is a torque on the pole in N m.
+fn lagrangian_accelerations(p: &ModelParams, x: &CartPoleState, u: f64, tau: f64) -> (f64, f64) {
+    let (s, c) = x.x1.sin_cos();
+    let (m, l, mt) = (p.m, p.l, p.m_c + p.m);
+    // Pole centre at (xc - l sin x1, l cos x1).
+    let mass = Matrix2::new(mt, -m * l * c, -m * l * c, m * l * l + m * l * l / 3.0);
+    let rhs = Vector2::new(u - m * l * s * x.x2 * x.x2, m * p.g * l * s + tau);
+    let acc = mass.lu().solve(&rhs).unwrap();
+    (acc[0], acc[1])
+}
+
+#[test]
+fn paper_equation_matches_lagrangian_mechanics_with_stated_sign_convention() {
+    let p = ModelParams::default();
+    for &(x1, x2, u) in &[
+        (0.0, 0.0, 1.0),
+        (0.3, -1.2, 4.0),
+        (-1.0, 2.0, -7.0),
+        (2.5, 0.4, 3.0),
+    ] {
+        let x = CartPoleState {
+            x1,
+            x2,
+            xc: 0.0,
+            vc: 0.3,
+        };
+        let (xc_dd, x1_dd) = lagrangian_accelerations(&p, &x, u, 0.0);
+        let der = p.derivative(&x, u, 0.0);
+        assert!(
+            (der.x2 - x1_dd).abs() < 1e-12,
+            "x1'': {} vs {}",
+            der.x2,
+            x1_dd
+        );
+        assert!(
+            (der.vc - xc_dd).abs() < 1e-12,
+            "xc'': {} vs {}",
+            der.vc,
+            xc_dd
+        );
+    }
+    // Positive force on the cart tips the upright pole towards positive angles (top to -x).
+    assert!(p.b(PoleState { x1: 0.0, x2: 0.0 }) > 0.0);
+}
+
+#[test]
+fn disturbance_is_a_pole_torque_that_enters_x2_dot_additively() {
+    let p = ModelParams::default();
+    let x = CartPoleState {
+        x1: 0.4,
+        x2: 0.7,
+        xc: 0.0,
+        vc: 0.0,
+    };
+    let d = 0.8;
+    // The torque that produces d: d times the effective inertia of the pole on a free cart.
+    let c = x.x1.cos();
+    let tau = d * p.m * p.l * p.l * (4.0 / 3.0 - p.m * c * c / (p.m_c + p.m));
+    let (xc_dd, x1_dd) = lagrangian_accelerations(&p, &x, 2.0, tau);
+    let der = p.derivative(&x, 2.0, d);
+    assert!((der.x2 - x1_dd).abs() < 1e-12);
+    assert!((der.vc - xc_dd).abs() < 1e-12);
+}
+
+#[test]
+fn energy_is_conserved_without_force() {
+    let p = ModelParams::default();
+    let x0 = CartPoleState {
+        x1: 0.3,
+        x2: 0.0,
+        xc: 0.0,
+        vc: 0.2,
+    };
+    let mut plant = AnalyticPlant::new(p, x0, 4);
+    let e0 = p.energy(&x0);
+    let mut worst: f64 = 0.0;
+    for _ in 0..5000 {
+        plant.step(1e-3);
+        worst = worst.max((p.energy(&plant.state) - e0).abs());
+    }
+    // The pole falls through the bottom and swings: a hard test of the integrator.
+    assert!(plant.state.x1.abs() > 1.0);
+    assert!(worst < 1e-8 * e0.abs().max(1.0), "energy drift {worst}");
+}
+
+#[test]
+fn horizontal_momentum_is_conserved_without_force() {
+    let p = ModelParams::default();
+    let x0 = CartPoleState {
+        x1: 0.5,
+        x2: -0.3,
+        xc: 0.1,
+        vc: 0.4,
+    };
+    let mut plant = AnalyticPlant::new(p, x0, 4);
+    let p0 = p.horizontal_momentum(&x0);
+    for _ in 0..3000 {
+        plant.step(1e-3);
+        assert!((p.horizontal_momentum(&plant.state) - p0).abs() < 1e-9);
+    }
+    // Centre of mass moves uniformly: mt xc - m l sin x1 = p0 t + const.
+    let com = |x: &CartPoleState| (p.m_c + p.m) * x.xc - p.m * p.l * x.x1.sin();
+    let expected = com(&x0) + p0 * 3.0;
+    assert!((com(&plant.state) - expected).abs() < 1e-9);
+}
+
+#[test]
+fn upright_is_an_equilibrium_and_a_constant_force_accelerates_the_cart() {
+    let p = ModelParams::default();
+    let mut plant = AnalyticPlant::new(p, CartPoleState::default(), 4);
+    for _ in 0..1000 {
+        plant.step(1e-3);
+    }
+    assert_eq!(plant.state, CartPoleState::default());
+    assert_eq!(plant.x2_dot(), 0.0);
+    // At the upright, u alone gives xc'' = u (4/3) / (4/3 mt - m) from the mass matrix.
+    let x = CartPoleState::default();
+    let der = p.derivative(&x, 1.0, 0.0);
+    let expected = (4.0 / 3.0) / ((4.0 / 3.0) * (p.m_c + p.m) - p.m);
+    assert!((der.vc - expected).abs() < 1e-12);
+}

@@ -1,0 +1,149 @@
+//! The controller in closed loop with the analytic plant: regulation, tracking and adaptation
+//! requirements of the project.
+
+use prnn_abc::model::{CartPoleState, ModelParams};
+use prnn_abc::plant::AnalyticPlant;
+use prnn_abc::rls::RlsMode;
+use prnn_abc::sim::{run_closed_loop, Metrics, MetricsAccumulator, ReferenceSignal};
+use prnn_abc::{Controller, ControllerParams};
+
+const H: f64 = 1e-3;
+
+struct Run {
+    metrics: Metrics,
+    physical: bool,
+    final_theta: nalgebra::Vector3<f64>,
+}
+
+fn run(
+    params: ControllerParams,
+    plant_params: ModelParams,
+    x1_0: f64,
+    reference: ReferenceSignal,
+    disturbance: impl Fn(f64) -> f64,
+    t_end: f64,
+) -> Run {
+    let mut controller = Controller::new(params).unwrap();
+    let x0 = CartPoleState {
+        x1: x1_0,
+        ..CartPoleState::default()
+    };
+    let mut plant = AnalyticPlant::new(plant_params, x0, 4);
+    let mut acc = MetricsAccumulator::new(H, 5.0, (params.u_min, params.u_max));
+    let mut physical = true;
+    let mut final_theta = params.model.theta();
+    let steps = (t_end / H).round() as u64;
+    run_closed_loop(
+        &mut controller,
+        &mut plant,
+        H,
+        steps,
+        |t| reference.at(t),
+        disturbance,
+        |r| {
+            acc.add(r.t, r.outputs.terms.s1, r.state.x1, r.outputs.u);
+            let th = r.outputs.theta;
+            // m/(mc+m) in (0, 1), 1/l > 0, 1/(l (mc+m)) > 0, B-hat keeps the sign of cos x1.
+            physical &= th[0] > 0.0 && th[0] < 1.0 && th[1] > 0.0 && th[2] > 0.0;
+            assert!(r.outputs.u.is_finite());
+            final_theta = th;
+        },
+    );
+    Run {
+        metrics: acc.finish(t_end),
+        physical,
+        final_theta,
+    }
+}
+
+fn regulation_params(bound: f64) -> ControllerParams {
+    let mut p = ControllerParams {
+        u_min: -bound,
+        u_max: bound,
+        ..ControllerParams::default()
+    };
+    p.rls.mode = RlsMode::Off;
+    p
+}
+
+#[test]
+fn regulation_settles_within_two_seconds_without_overshoot_inside_the_force_bound() {
+    for (x1_0, bound) in [(0.2, 10.0), (0.5, 10.0), (1.0, 30.0)] {
+        let r = run(
+            regulation_params(bound),
+            ModelParams::default(),
+            x1_0,
+            ReferenceSignal::Constant(0.0),
+            |_| 0.0,
+            5.0,
+        );
+        let m = r.metrics;
+        println!("x1(0)={x1_0} bound={bound}: {m:?}");
+        assert!(
+            m.settling_time < 2.0,
+            "x1(0)={x1_0}: settling {}",
+            m.settling_time
+        );
+        assert!(
+            m.overshoot_percent < 1.0,
+            "x1(0)={x1_0}: overshoot {}",
+            m.overshoot_percent
+        );
+        assert!(
+            m.max_abs_u <= bound,
+            "x1(0)={x1_0}: max |u| {}",
+            m.max_abs_u
+        );
+        assert_eq!(m.time_outside_bound, 0.0);
+    }
+}
+
+#[test]
+fn tracking_a_slow_sine_with_a_tight_bound_has_sub_milliradian_rms_error() {
+    let amplitude = std::f64::consts::PI / 30.0;
+    let r = run(
+        regulation_params(4.0),
+        ModelParams::default(),
+        0.0,
+        ReferenceSignal::Sine {
+            amplitude,
+            frequency: 1.0 / (2.0 * std::f64::consts::PI),
+        },
+        |_| 0.0,
+        15.0,
+    );
+    println!("{:?}", r.metrics);
+    assert!(r.metrics.rms_error < 1e-3, "rms {}", r.metrics.rms_error);
+    assert!(r.metrics.max_abs_u <= 4.0);
+}
+
+#[test]
+fn robust_rls_adapts_a_model_fifty_percent_too_large_under_a_sine_disturbance() {
+    let truth = ModelParams::default();
+    let mut params = ControllerParams::default();
+    params.model.m_c *= 1.5;
+    params.model.m *= 1.5;
+    params.model.l *= 1.5;
+    params.rls.mode = RlsMode::Robust;
+    let r = run(
+        params,
+        truth,
+        0.2,
+        ReferenceSignal::Sine {
+            amplitude: std::f64::consts::PI / 30.0,
+            frequency: 1.0 / (2.0 * std::f64::consts::PI),
+        },
+        |t| 0.1 * (2.0 * t).sin(),
+        20.0,
+    );
+    println!(
+        "{:?} theta {:?} true {:?}",
+        r.metrics,
+        r.final_theta,
+        truth.theta()
+    );
+    assert!(r.metrics.max_abs_x1 < 0.5, "fell: {}", r.metrics.max_abs_x1);
+    assert!(r.physical, "estimates left the physical set");
+    assert!(r.metrics.rms_error < 0.01, "rms {}", r.metrics.rms_error);
+    assert!(r.metrics.max_abs_u <= 10.0);
+}

@@ -1,0 +1,91 @@
+//! `cargo xtask`: the workspace's commands (demo, packaging, co-simulation, benchmarks).
+
+use anyhow::Result;
+use clap::{Parser, Subcommand};
+use prnn_abc::model::{CartPoleState, ModelParams};
+use prnn_abc::plant::AnalyticPlant;
+use prnn_abc::rls::RlsMode;
+use prnn_abc::sim::{run_closed_loop, MetricsAccumulator, ReferenceSignal};
+use prnn_abc::{Controller, ControllerParams};
+
+#[derive(Parser)]
+#[command(about = "Commands of the prnn-abc workspace")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Runs the closed loop of the controller with the analytic plant and prints its metrics.
+    ClosedLoop,
+}
+
+fn main() -> Result<()> {
+    match Cli::parse().command {
+        Command::ClosedLoop => closed_loop(),
+    }
+}
+
+fn closed_loop() -> Result<()> {
+    let h = 1e-3;
+    let sine = ReferenceSignal::Sine {
+        amplitude: std::f64::consts::PI / 30.0,
+        frequency: 1.0 / (2.0 * std::f64::consts::PI),
+    };
+    let cases = [
+        (
+            "regulation 0.2 rad, 10 N",
+            0.2,
+            10.0,
+            ReferenceSignal::Constant(0.0),
+        ),
+        (
+            "regulation 0.5 rad, 10 N",
+            0.5,
+            10.0,
+            ReferenceSignal::Constant(0.0),
+        ),
+        (
+            "regulation 1.0 rad, 30 N",
+            1.0,
+            30.0,
+            ReferenceSignal::Constant(0.0),
+        ),
+        ("tracking (pi/30) sin t, 4 N", 0.0, 4.0, sine),
+    ];
+    println!(
+        "{:<30} {:>10} {:>12} {:>10} {:>12}",
+        "case", "settle/s", "overshoot/%", "max|u|/N", "rms>5s/rad"
+    );
+    for (name, x1_0, bound, reference) in cases {
+        let mut params = ControllerParams {
+            u_min: -bound,
+            u_max: bound,
+            ..ControllerParams::default()
+        };
+        params.rls.mode = RlsMode::Off;
+        let mut controller = Controller::new(params)?;
+        let x0 = CartPoleState {
+            x1: x1_0,
+            ..CartPoleState::default()
+        };
+        let mut plant = AnalyticPlant::new(ModelParams::default(), x0, 4);
+        let mut acc = MetricsAccumulator::new(h, 5.0, (-bound, bound));
+        run_closed_loop(
+            &mut controller,
+            &mut plant,
+            h,
+            15_000,
+            |t| reference.at(t),
+            |_| 0.0,
+            |r| acc.add(r.t, r.outputs.terms.s1, r.state.x1, r.outputs.u),
+        );
+        let m = acc.finish(15.0);
+        println!(
+            "{:<30} {:>10.3} {:>12.4} {:>10.3} {:>12.3e}",
+            name, m.settling_time, m.overshoot_percent, m.max_abs_u, m.rms_error
+        );
+    }
+    Ok(())
+}
