@@ -6,11 +6,15 @@
 #![warn(missing_docs)]
 
 pub mod backstepping;
+pub mod codec;
 pub mod controller;
+pub mod cosim;
 pub mod error;
+pub mod fmi2;
 pub mod model;
 pub mod plant;
 pub mod prnn;
+pub mod prnn_fmu;
 pub mod qp;
 pub mod rls;
 pub mod sim;
@@ -19,3 +23,6 @@ pub use controller::{AccelerationSource, Controller, ControllerParams, Inputs, O
 pub use error::ParamError;
 pub use model::{CartPoleState, ModelParams, PoleState};
 pub use plant::{AnalyticPlant, Plant};
+
+#[cfg(feature = "fmi2-export")]
+export_fmi2!(crate::prnn_fmu::PrnnAbcModel);

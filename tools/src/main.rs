@@ -1,5 +1,7 @@
 //! `cargo xtask`: the workspace's commands (demo, packaging, co-simulation, benchmarks).
 
+mod package;
+
 use anyhow::Result;
 use clap::{Parser, Subcommand};
 use prnn_abc::model::{CartPoleState, ModelParams};
@@ -19,11 +21,18 @@ struct Cli {
 enum Command {
     /// Runs the closed loop of the controller with the analytic plant and prints its metrics.
     ClosedLoop,
+    /// Builds the controller in release and writes target/fmu/PrnnAbc.fmu.
+    Fmu,
 }
 
 fn main() -> Result<()> {
     match Cli::parse().command {
         Command::ClosedLoop => closed_loop(),
+        Command::Fmu => {
+            let path = package::build_fmu()?;
+            println!("{}", path.display());
+            Ok(())
+        }
     }
 }
 

@@ -1,0 +1,7 @@
+//! Prints the modelDescription.xml of PrnnAbc.
+fn main() {
+    print!(
+        "{}",
+        prnn_abc_xml::model_description::<prnn_abc::prnn_fmu::PrnnAbcModel>()
+    );
+}
