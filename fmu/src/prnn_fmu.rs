@@ -435,7 +435,7 @@ impl CoSimModel for PrnnAbcModel {
                     u: finite(r.f64()?, "sample")?,
                     h: finite(r.f64()?, "sample")?,
                 };
-                if !(s.h > 0.0) {
+                if s.h <= 0.0 {
                     return Err(ModelError(
                         "serialized state is corrupt: step size <= 0".into(),
                     ));

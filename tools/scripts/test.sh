@@ -4,8 +4,7 @@
 # Python tests that load the FMU with fmpy.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-
-step() { printf '\n== %s\n' "$*"; }
+source tools/scripts/setup.sh
 
 step "cargo fmt --check"
 cargo fmt --all -- --check
@@ -15,3 +14,9 @@ cargo clippy --release --workspace --all-targets --quiet -- -D warnings
 
 step "cargo test"
 cargo test --release --workspace
+
+step "package target/fmu/PrnnAbc.fmu"
+cargo xtask fmu
+
+step "pytest (fmpy, FMU Manipulation Toolbox, lxml)"
+.venv/bin/python -m pytest -q tests/python

@@ -1,0 +1,97 @@
+"""An independent NumPy/SciPy implementation of the PRNN-ABC equations, written from the paper
+and its errata (not from the Rust code): the model A, B (eq. 1-3), the backstepping terms
+(eq. 4-18), the QP (eq. 19-23) and the network ODE (eq. 31-32, errata 6-9), the last integrated
+numerically with event location at the projection's kinks."""
+
+import math
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+DEFAULTS = dict(
+    c1=5.0, c2=5.0, T=1.0, R=0.01, prnn_rate=1000.0, u_min=-10.0, u_max=10.0,
+    g=9.8, m_c=1.0, m=0.1, l=0.5,
+)
+
+
+def model_ab(x1, x2, g, m_c, m, l):
+    """A and B of eq. 3 in the paper's own form."""
+    mt = m_c + m
+    s, c = math.sin(x1), math.cos(x1)
+    den = l * (4.0 / 3.0 - m * c * c / mt)
+    a = (g * s - m * l * x2 * x2 * c * s / mt) / den
+    b = (c / mt) / den
+    return a, b
+
+
+def terms(p, x1, x2, x1d, x1d_dot, x1d_ddot):
+    """S1, S2, V, E, P, Q and the clipped QP solution."""
+    a, b = model_ab(x1, x2, p["g"], p["m_c"], p["m"], p["l"])
+    s1 = x1 - x1d
+    s2 = x2 - x1d_dot + p["c1"] * s1
+    e = a - x1d_ddot + (p["c1"] + p["c2"]) * s2 + (1.0 - p["c1"] ** 2) * s1
+    P = p["T"] * b * e
+    Q = p["T"] * b * b + p["R"]
+    u_qp = min(max(-P / Q, p["u_min"]), p["u_max"])
+    scale = abs(a) + abs(x1d_ddot) + abs((p["c1"] + p["c2"]) * s2) + abs((1 - p["c1"] ** 2) * s1)
+    return dict(S1=s1, S2=s2, V=0.5 * s1 * s1 + 0.5 * s2 * s2, E=e, P=P, Q=Q, u_qp=u_qp,
+                B=b, scale=scale)
+
+
+def prnn_rhs(phi, P, Q, u_min, u_max, lam):
+    u = (phi - P) / Q
+    return lam * (min(max(u - phi, u_min), u_max) - u)
+
+
+def prnn_equilibrium(P, Q, u_min, u_max):
+    return Q * min(max(-P / Q, u_min), u_max) + P
+
+
+def prnn_flow(phi0, P, Q, u_min, u_max, lam, h):
+    """phi(h) of the network ODE with P, Q frozen, by DOP853 restarted at every kink."""
+    def w(phi):
+        return (phi - P) / Q - phi
+
+    def ev_lo(t, y):
+        return w(y[0]) - u_min
+
+    def ev_hi(t, y):
+        return w(y[0]) - u_max
+
+    ev_lo.terminal = ev_hi.terminal = True
+    t, phi = 0.0, float(phi0)
+    for _ in range(5):
+        if t >= h:
+            break
+        sol = solve_ivp(lambda _t, y: [prnn_rhs(y[0], P, Q, u_min, u_max, lam)], (t, h), [phi],
+                        method="DOP853", rtol=1e-13, atol=1e-14 * (1 + abs(phi)),
+                        events=[ev_lo, ev_hi])
+        phi = sol.y[0, -1]
+        if sol.status == 1:
+            # Stopped at a kink: step just past it so the event does not fire again at once.
+            t = sol.t[-1]
+            tiny = min(1e-12 * h, h - t)
+            phi += tiny * prnn_rhs(phi, P, Q, u_min, u_max, lam)
+            t += tiny
+        else:
+            t = h
+    return phi
+
+
+def pole_derivative(state, u, d, g=9.8, m_c=1.0, m=0.1, l=0.5):
+    """The cart-pole (x1, x2, xc, vc)' for force u and disturbance d (rad/s^2)."""
+    x1, x2, xc, vc = state
+    a, b = model_ab(x1, x2, g, m_c, m, l)
+    x2_dot = a + b * u + d
+    mt = m_c + m
+    xc_dd = (u + m * l * (x2_dot * math.cos(x1) - x2 * x2 * math.sin(x1))) / mt
+    return np.array([x2, x2_dot, vc, xc_dd]), x2_dot
+
+
+def rk4(state, u, d, h, **params):
+    f = lambda s: pole_derivative(s, u, d, **params)[0]
+    k1 = f(state)
+    k2 = f(state + 0.5 * h * k1)
+    k3 = f(state + 0.5 * h * k2)
+    k4 = f(state + h * k3)
+    return state + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
