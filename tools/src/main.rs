@@ -23,11 +23,17 @@ enum Command {
     ClosedLoop,
     /// Builds the controller in release and writes target/fmu/PrnnAbc.fmu.
     Fmu,
+    /// Prints the agreement of the rapier plant with the analytic model (dt x substeps).
+    RapierTable,
 }
 
 fn main() -> Result<()> {
     match Cli::parse().command {
         Command::ClosedLoop => closed_loop(),
+        Command::RapierTable => {
+            rapier_table();
+            Ok(())
+        }
         Command::Fmu => {
             let path = package::build_fmu()?;
             println!("{}", path.display());
@@ -97,4 +103,41 @@ fn closed_loop() -> Result<()> {
         );
     }
     Ok(())
+}
+
+fn rapier_table() {
+    use plant_rapier::agreement::{closed_loop, open_loop, OpenLoopForce};
+    use plant_rapier::RapierSettings;
+    let params = ModelParams::default();
+    println!("x1(0) = 0.1 rad, 2 s open loop (10 s closed loop), plant step 1 ms, reference RK4 at 20 us");
+    println!(
+        "| dt/ms | substeps | free fall max|dx1|/rad | u=2sin(5t) max|dx1|/rad | closed loop max|dx1|/rad | free fall max|dxc|/m | time/step/us |"
+    );
+    println!("|---|---|---|---|---|---|---|");
+    for dt in [1e-3, 5e-4] {
+        for substeps in [1, 2, 4, 8, 16] {
+            let settings = RapierSettings {
+                dt,
+                substeps,
+                ..RapierSettings::default()
+            };
+            let free = open_loop(params, settings, 0.1, OpenLoopForce::FreeFall, 1e-3, 2.0);
+            let sine = OpenLoopForce::Sine {
+                amplitude: 2.0,
+                omega: 5.0,
+            };
+            let forced = open_loop(params, settings, 0.1, sine, 1e-3, 2.0);
+            let closed = closed_loop(params, settings, 0.1, 1e-3, 10.0);
+            println!(
+                "| {:.1} | {} | {:.3e} | {:.3e} | {:.3e} | {:.3e} | {:.1} |",
+                dt * 1e3,
+                substeps,
+                free.max_angle_error,
+                forced.max_angle_error,
+                closed.max_angle_error,
+                free.max_cart_error,
+                free.time_per_step * 1e6
+            );
+        }
+    }
 }
