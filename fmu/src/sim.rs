@@ -11,12 +11,12 @@ use crate::plant::Plant;
 pub enum ReferenceSignal {
     /// A constant angle in rad.
     Constant(f64),
-    /// `amplitude sin(2 pi frequency t)`: amplitude in rad, frequency in Hz.
+    /// `amplitude sin(omega t)`: amplitude in rad, angular frequency in rad/s.
     Sine {
         /// Amplitude in rad.
         amplitude: f64,
-        /// Frequency in Hz.
-        frequency: f64,
+        /// Angular frequency in rad/s.
+        omega: f64,
     },
 }
 
@@ -28,11 +28,8 @@ impl ReferenceSignal {
                 x1d,
                 ..Reference::default()
             },
-            Self::Sine {
-                amplitude,
-                frequency,
-            } => {
-                let w = 2.0 * std::f64::consts::PI * frequency;
+            Self::Sine { amplitude, omega } => {
+                let w = omega;
                 let (s, c) = (w * t).sin_cos();
                 Reference {
                     x1d: amplitude * s,
@@ -105,7 +102,7 @@ pub fn run_closed_loop(
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Metrics {
     /// First time in s after which `|x1 - x1d|` stays within 2 % of `|x1(0) - x1d(0)|`
-    /// (`f64::INFINITY` if it never settles).
+    /// (`f64::INFINITY` if it never settles, NaN if the initial error is zero).
     pub settling_time: f64,
     /// Largest excursion past the reference, opposite to the initial error, in % of the initial
     /// error.
@@ -180,6 +177,7 @@ impl MetricsAccumulator {
     pub fn finish(&self, t_end: f64) -> Metrics {
         let mut m = self.metrics;
         m.settling_time = match self.last_outside_band {
+            _ if self.initial_error == Some(0.0) => f64::NAN,
             None => 0.0,
             Some(t) if t + self.h > t_end => f64::INFINITY,
             Some(t) => t + self.h,

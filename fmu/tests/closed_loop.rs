@@ -107,7 +107,7 @@ fn tracking_a_slow_sine_with_a_tight_bound_has_sub_milliradian_rms_error() {
         0.0,
         ReferenceSignal::Sine {
             amplitude,
-            frequency: 1.0 / (2.0 * std::f64::consts::PI),
+            omega: 1.0,
         },
         |_| 0.0,
         15.0,
@@ -131,7 +131,7 @@ fn robust_rls_adapts_a_model_fifty_percent_too_large_under_a_sine_disturbance() 
         0.2,
         ReferenceSignal::Sine {
             amplitude: std::f64::consts::PI / 30.0,
-            frequency: 1.0 / (2.0 * std::f64::consts::PI),
+            omega: 1.0,
         },
         |t| 0.1 * (2.0 * t).sin(),
         20.0,

@@ -1,0 +1,12 @@
+//! The tools of the prnn-abc workspace: the FMU packager, an FMI 2.0 importer, the co-simulation
+//! master, scenario files, output (CSV, PNG) and the demo.
+#![warn(missing_docs)]
+
+pub mod demo;
+pub mod fmi2_import;
+pub mod master;
+pub mod open_loop;
+pub mod output;
+pub mod package;
+pub mod run;
+pub mod scenario;

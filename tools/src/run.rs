@@ -1,0 +1,198 @@
+//! One scenario run: a fresh controller instance from an FMU, a plant, the closed loop, the
+//! recorded columns and the metrics.
+
+use crate::fmi2_import::Fmu;
+use crate::master::{run_closed_loop, set_controller_inputs, ControllerPorts, Experiment};
+use crate::scenario::{PlantKind, Scenario};
+use anyhow::{Context, Result};
+use plant_rapier::RapierCartPole;
+use prnn_abc::model::CartPoleState;
+use prnn_abc::plant::{AnalyticPlant, Plant};
+use prnn_abc::sim::MetricsAccumulator;
+use serde::Serialize;
+
+/// The figures reported for a run.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct RunMetrics {
+    /// 2 % settling time in s (infinite if the error never stays in the band).
+    pub settling_time: f64,
+    /// Overshoot in % of the initial error.
+    pub overshoot_percent: f64,
+    /// Largest |u| in N.
+    pub max_abs_u: f64,
+    /// Time with u outside [u_min, u_max] in s (must be 0).
+    pub time_outside_bound: f64,
+    /// RMS of x1 - x1d after 5 s in rad.
+    pub rms_error_after_5s: f64,
+    /// Integral of u^2 in N^2 s.
+    pub integral_u2: f64,
+    /// Largest relative error of the final estimates against the plant's true theta, in %.
+    pub final_estimate_error_percent: f64,
+    /// Largest |x1| in rad.
+    pub max_abs_x1: f64,
+}
+
+/// The record of one run.
+#[derive(Debug, Clone)]
+pub struct RunResult {
+    /// Which plant ran.
+    pub plant: PlantKind,
+    /// Column names: time, every FMU output, x1d, d, and the plant's state.
+    pub columns: Vec<String>,
+    /// One row per communication point.
+    pub rows: Vec<Vec<f64>>,
+    /// Figures of the run.
+    pub metrics: RunMetrics,
+    /// The force bounds the controller used, in N.
+    pub bounds: (f64, f64),
+    /// The plant's true regression parameters.
+    pub true_theta: [f64; 3],
+}
+
+impl RunResult {
+    /// The column called `name`.
+    pub fn column(&self, name: &str) -> Option<Vec<f64>> {
+        let i = self.columns.iter().position(|c| c == name)?;
+        Some(self.rows.iter().map(|r| r[i]).collect())
+    }
+}
+
+/// The plant of `kind` for `scenario`.
+pub fn make_plant(scenario: &Scenario, kind: PlantKind) -> Box<dyn Plant> {
+    let i = scenario.initial;
+    let x0 = CartPoleState {
+        x1: i.x1,
+        x2: i.x2,
+        xc: i.xc,
+        vc: i.vc,
+    };
+    let params = scenario.plant.params.model();
+    match kind {
+        PlantKind::Analytic => Box::new(AnalyticPlant::new(
+            params,
+            x0,
+            scenario.plant.analytic_substeps,
+        )),
+        PlantKind::Rapier => Box::new(RapierCartPole::new(
+            params,
+            x0,
+            scenario.plant.rapier.settings(),
+        )),
+    }
+}
+
+/// Runs `scenario` with a new instance `name` of `fmu` against the plant `kind`. `overrides`
+/// are start values (name, text) applied after the scenario's own.
+pub fn run_scenario(
+    fmu: &Fmu,
+    scenario: &Scenario,
+    name: &str,
+    kind: PlantKind,
+    overrides: &[(String, String)],
+    echo_log: bool,
+) -> Result<RunResult> {
+    let mut instance = fmu.instantiate(name, echo_log)?;
+    instance.enter_initialization(0.0, Some(scenario.stop_time))?;
+    for (key, value) in &scenario.controller {
+        instance
+            .set_start_value(key, &value.to_string())
+            .with_context(|| format!("scenario key controller.{key}"))?;
+    }
+    for (key, value) in overrides {
+        instance
+            .set_start_value(key, value)
+            .with_context(|| format!("--start {key}={value}"))?;
+    }
+    let mut plant = make_plant(scenario, kind);
+    let outputs: Vec<String> = fmu
+        .with_causality("output")
+        .map(|v| v.name.clone())
+        .collect();
+    let ports = ControllerPorts::resolve(|n| Ok(fmu.variable(n)?.vr), &outputs)?;
+    set_controller_inputs(
+        &mut instance,
+        &ports,
+        plant.as_ref(),
+        &scenario.reference.at(0.0),
+    )?;
+    instance.exit_initialization()?;
+    let mut bounds = [0.0; 2];
+    let bound_vrs = [fmu.variable("u_min")?.vr, fmu.variable("u_max")?.vr];
+    instance.get_real(&bound_vrs, &mut bounds)?;
+
+    let mut columns = vec!["time".to_string()];
+    columns.extend(outputs.iter().cloned());
+    columns.extend(
+        ["x1d", "d", "plant.x1", "plant.x2", "plant.xc", "plant.vc"]
+            .iter()
+            .map(|s| s.to_string()),
+    );
+    let steps = scenario.steps();
+    let mut rows = Vec::with_capacity(steps as usize + 1);
+    let mut acc = MetricsAccumulator::new(scenario.step_size, 5.0, (bounds[0], bounds[1]));
+    let u_index = ports.u_index;
+    let reference = |t: f64| scenario.reference.at(t);
+    let disturbance = |t: f64| scenario.disturbance.at(t);
+    let experiment = Experiment {
+        start_time: 0.0,
+        step_size: scenario.step_size,
+        steps,
+        reference: &reference,
+        disturbance: &disturbance,
+    };
+    run_closed_loop(
+        &mut instance,
+        &ports,
+        plant.as_mut(),
+        &experiment,
+        &mut |p| {
+            let mut row = Vec::with_capacity(columns.len());
+            row.push(p.t);
+            row.extend_from_slice(p.outputs);
+            row.extend([
+                p.reference.x1d,
+                p.disturbance,
+                p.state.x1,
+                p.state.x2,
+                p.state.xc,
+                p.state.vc,
+            ]);
+            rows.push(row);
+            acc.add(
+                p.t,
+                p.state.x1 - p.reference.x1d,
+                p.state.x1,
+                p.outputs[u_index],
+            );
+        },
+    )?;
+    let m = acc.finish(steps as f64 * scenario.step_size);
+    let truth = scenario.plant.params.model().theta();
+    let true_theta = [truth[0], truth[1], truth[2]];
+    let last = rows.last().expect("at least one row");
+    let estimate_error = ["theta1_hat", "theta2_hat", "theta3_hat"]
+        .iter()
+        .zip(true_theta)
+        .filter_map(|(name, truth)| {
+            let i = columns.iter().position(|c| c == name)?;
+            Some(((last[i] - truth) / truth).abs() * 100.0)
+        })
+        .fold(0.0, f64::max);
+    Ok(RunResult {
+        plant: kind,
+        columns,
+        rows,
+        metrics: RunMetrics {
+            settling_time: m.settling_time,
+            overshoot_percent: m.overshoot_percent,
+            max_abs_u: m.max_abs_u,
+            time_outside_bound: m.time_outside_bound,
+            rms_error_after_5s: m.rms_error,
+            integral_u2: m.integral_u2,
+            final_estimate_error_percent: estimate_error,
+            max_abs_x1: m.max_abs_x1,
+        },
+        bounds: (bounds[0], bounds[1]),
+        true_theta,
+    })
+}
