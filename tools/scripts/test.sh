@@ -5,6 +5,8 @@
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 source tools/scripts/setup.sh
+setup_apt
+setup_python
 
 step "cargo fmt --check"
 cargo fmt --all -- --check
