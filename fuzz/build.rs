@@ -1,5 +1,7 @@
 //! Compiles the variadic logger shim shared with the co-simulation master.
 fn main() {
     println!("cargo:rerun-if-changed=../tools/src/logger.c");
-    cc::Build::new().file("../tools/src/logger.c").compile("prnn_master_logger");
+    cc::Build::new()
+        .file("../tools/src/logger.c")
+        .compile("prnn_master_logger");
 }

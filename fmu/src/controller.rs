@@ -86,20 +86,20 @@ impl Default for ControllerParams {
 }
 
 impl ControllerParams {
-    /// Checks the gains and bounds that may change between steps: `c1, c2, T, R, prnn_rate > 0`,
-    /// `u_min < u_max`, all finite.
+    /// Checks the gains and bounds that may change between steps: `c1, c2` in (0, 1e6] 1/s,
+    /// `T, R` in [1e-12, 1e12], `prnn_rate` in (0, 1e12] 1/s, `|u_min|, |u_max| <= 1e12` N and
+    /// `u_min < u_max`. The limits keep every derived quantity finite.
     pub fn validate_tunable(&self) -> Result<(), ParamError> {
-        for (name, v) in [
-            ("c1", self.c1),
-            ("c2", self.c2),
-            ("T", self.t),
-            ("R", self.r),
-            ("prnn_rate", self.prnn_rate),
-        ] {
+        for (name, v) in [("c1", self.c1), ("c2", self.c2)] {
             ParamError::check_positive(name, v)?;
+            ParamError::check_range(name, v, 0.0, 1e6)?;
         }
-        ParamError::check_finite("u_min", self.u_min)?;
-        ParamError::check_finite("u_max", self.u_max)?;
+        ParamError::check_range("T", self.t, 1e-12, 1e12)?;
+        ParamError::check_range("R", self.r, 1e-12, 1e12)?;
+        ParamError::check_positive("prnn_rate", self.prnn_rate)?;
+        ParamError::check_range("prnn_rate", self.prnn_rate, 0.0, 1e12)?;
+        ParamError::check_range("u_min", self.u_min, -1e12, 1e12)?;
+        ParamError::check_range("u_max", self.u_max, -1e12, 1e12)?;
         if self.u_min >= self.u_max {
             return Err(ParamError::new(
                 "u_max",
@@ -154,6 +154,37 @@ pub struct Inputs {
     pub x2_dot: f64,
     /// Reference and its derivatives.
     pub reference: Reference,
+}
+
+/// Inputs beyond this magnitude are saturated before use (rad, rad/s, rad/s^2).
+pub const INPUT_LIMIT: f64 = 1e100;
+/// `A`, `B` and `E` beyond this magnitude are saturated.
+pub const TERM_LIMIT: f64 = 1e100;
+
+/// `v` clamped to `[-limit, limit]`, NaN as 0.
+pub fn saturate(v: f64, limit: f64) -> f64 {
+    if v.is_nan() {
+        0.0
+    } else {
+        v.clamp(-limit, limit)
+    }
+}
+
+impl Inputs {
+    /// Every component clamped to +-[`INPUT_LIMIT`] (NaN as 0).
+    pub fn saturated(&self) -> Self {
+        let s = |v: f64| saturate(v, INPUT_LIMIT);
+        Self {
+            x1: s(self.x1),
+            x2: s(self.x2),
+            x2_dot: s(self.x2_dot),
+            reference: Reference {
+                x1d: s(self.reference.x1d),
+                x1d_dot: s(self.reference.x1d_dot),
+                x1d_ddot: s(self.reference.x1d_ddot),
+            },
+        }
+    }
 }
 
 /// The controller's outputs at a sample time.
@@ -220,16 +251,22 @@ impl Controller {
     }
 
     /// The backstepping terms and the QP for `inputs` with the current estimates.
+    ///
+    /// Robust to any finite input: the inputs are saturated at +-[`INPUT_LIMIT`], and `A`, `B`
+    /// and `E` at +-[`TERM_LIMIT`] (NaN, from an estimate that made the model singular, counts as
+    /// 0), so with the validated parameter ranges every output is finite.
     pub fn qp(&self, inputs: &Inputs) -> (BacksteppingTerms, Qp) {
         let p = &self.params;
+        let inputs = inputs.saturated();
         let x = PoleState {
             x1: inputs.x1,
             x2: inputs.x2,
         };
         let theta = &self.rls.theta;
-        let a = a_from_theta(theta, p.model.g, x);
-        let b = b_from_theta(theta, x);
-        let terms = backstepping::terms(inputs.x1, inputs.x2, &inputs.reference, a, p.c1, p.c2);
+        let a = saturate(a_from_theta(theta, p.model.g, x), TERM_LIMIT);
+        let b = saturate(b_from_theta(theta, x), TERM_LIMIT);
+        let mut terms = backstepping::terms(inputs.x1, inputs.x2, &inputs.reference, a, p.c1, p.c2);
+        terms.e = saturate(terms.e, TERM_LIMIT);
         (terms, Qp::new(b, terms.e, p.t, p.r, p.u_min, p.u_max))
     }
 
@@ -251,6 +288,7 @@ impl Controller {
     /// network flow with `P`, `Q` frozen at `t`, then the estimator update for the step that
     /// ended at `t`.
     pub fn step(&mut self, inputs: &Inputs, h: f64) {
+        let inputs = &inputs.saturated();
         let (_, qp) = self.qp(inputs);
         let u = qp.project(prnn::raw_output(self.phi, &qp));
         self.phi = prnn::flow(self.phi, &qp, self.params.prnn_rate, h);

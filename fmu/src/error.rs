@@ -32,6 +32,20 @@ impl ParamError {
         }
     }
 
+    /// Rejects a value outside `[lo, hi]` (NaN included).
+    pub fn check_range(name: &str, value: f64, lo: f64, hi: f64) -> Result<(), Self> {
+        Self::check_finite(name, value)?;
+        if (lo..=hi).contains(&value) {
+            Ok(())
+        } else {
+            Err(Self::new(
+                name,
+                value,
+                &format!("must be in [{lo:e}, {hi:e}]"),
+            ))
+        }
+    }
+
     /// Rejects a value that is not finite or not strictly positive.
     pub fn check_positive(name: &str, value: f64) -> Result<(), Self> {
         Self::check_finite(name, value)?;

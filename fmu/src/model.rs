@@ -73,14 +73,12 @@ pub struct CartPoleState {
 pub type Theta = nalgebra::Vector3<f64>;
 
 impl ModelParams {
-    /// Checks that every parameter is finite and that g >= 0 and the masses and length are > 0.
+    /// Checks the physically meaningful ranges: `g` in [0, 1e4] m/s^2, the masses and the length
+    /// in [1e-6, 1e6] (kg, m). The limits keep every derived quantity finite.
     pub fn validate(&self) -> Result<(), ParamError> {
-        ParamError::check_finite("g", self.g)?;
-        if self.g < 0.0 {
-            return Err(ParamError::new("g", self.g, "must be >= 0"));
-        }
+        ParamError::check_range("g", self.g, 0.0, 1e4)?;
         for (name, v) in [("m_c", self.m_c), ("m", self.m), ("l", self.l)] {
-            ParamError::check_positive(name, v)?;
+            ParamError::check_range(name, v, 1e-6, 1e6)?;
         }
         Ok(())
     }

@@ -85,7 +85,8 @@ impl Default for RlsParams {
 }
 
 impl RlsParams {
-    /// Checks the settings: `0 < forgetting <= 1`, `p0 > 0`, `0 < min < max` for each box.
+    /// Checks the settings: `0 < forgetting <= 1`, `p0` in [1e-12, 1e12], box bounds in
+    /// [1e-12, 1e12] with `min < max`.
     pub fn validate(&self) -> Result<(), ParamError> {
         ParamError::check_positive("rls_forgetting", self.forgetting)?;
         if self.forgetting > 1.0 {
@@ -95,13 +96,13 @@ impl RlsParams {
                 "must be <= 1",
             ));
         }
-        ParamError::check_positive("rls_p0", self.p0)?;
+        ParamError::check_range("rls_p0", self.p0, 1e-12, 1e12)?;
         for (lo_name, lo, hi_name, hi) in [
             ("theta2_min", self.theta2_min, "theta2_max", self.theta2_max),
             ("theta3_min", self.theta3_min, "theta3_max", self.theta3_max),
         ] {
-            ParamError::check_positive(lo_name, lo)?;
-            ParamError::check_finite(hi_name, hi)?;
+            ParamError::check_range(lo_name, lo, 1e-12, 1e12)?;
+            ParamError::check_range(hi_name, hi, 1e-12, 1e12)?;
             if hi <= lo {
                 return Err(ParamError::new(
                     hi_name,

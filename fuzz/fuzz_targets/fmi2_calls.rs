@@ -107,7 +107,10 @@ impl Harness {
     fn check(&self, live: bool, call: impl FnOnce() -> fmi2Status) {
         let before = ERROR_MESSAGES.load(Ordering::Relaxed);
         let status = call();
-        assert!((FMI2_OK..=FMI2_PENDING).contains(&status), "status {status}");
+        assert!(
+            (FMI2_OK..=FMI2_PENDING).contains(&status),
+            "status {status}"
+        );
         if live && status == FMI2_ERROR {
             assert!(
                 ERROR_MESSAGES.load(Ordering::Relaxed) > before,
@@ -126,16 +129,37 @@ impl Harness {
                 }
                 let name = c"fuzz";
                 let wrong = c"{not-the-guid}";
-                let guid = if d.byte() % 8 == 0 { wrong.as_ptr() } else { self.guid.as_ptr() };
-                let ty = if d.byte() % 8 == 0 { FMI2_MODEL_EXCHANGE } else { FMI2_CO_SIMULATION };
-                let cb: *const fmi2CallbackFunctions =
-                    if d.byte() % 16 == 0 { std::ptr::null() } else { &*self.callbacks };
+                let guid = if d.byte() % 8 == 0 {
+                    wrong.as_ptr()
+                } else {
+                    self.guid.as_ptr()
+                };
+                let ty = if d.byte() % 8 == 0 {
+                    FMI2_MODEL_EXCHANGE
+                } else {
+                    FMI2_CO_SIMULATION
+                };
+                let cb: *const fmi2CallbackFunctions = if d.byte() % 16 == 0 {
+                    std::ptr::null()
+                } else {
+                    &*self.callbacks
+                };
                 let name_ptr = match d.byte() % 16 {
                     0 => std::ptr::null(),
                     1 => c"".as_ptr(),
                     _ => name.as_ptr(),
                 };
-                let c = unsafe { fmi2Instantiate::<M>(name_ptr, ty, guid, c"".as_ptr(), cb, 0, i32::from(d.byte() % 2)) };
+                let c = unsafe {
+                    fmi2Instantiate::<M>(
+                        name_ptr,
+                        ty,
+                        guid,
+                        c"".as_ptr(),
+                        cb,
+                        0,
+                        i32::from(d.byte() % 2),
+                    )
+                };
                 self.slots[slot] = c;
             }
             1 => {
@@ -149,7 +173,9 @@ impl Harness {
             2 => {
                 let (c, live) = self.component(d);
                 let (start, stop, defined) = (d.f64(), d.f64(), i32::from(d.byte() % 2));
-                self.check(live, || unsafe { fmi2SetupExperiment::<M>(c, 0, 0.0, start, defined, stop) });
+                self.check(live, || unsafe {
+                    fmi2SetupExperiment::<M>(c, 0, 0.0, start, defined, stop)
+                });
             }
             3 => {
                 let (c, live) = self.component(d);
@@ -175,11 +201,23 @@ impl Harness {
                 let mut ints: Vec<i32> = (0..n).map(|_| i32::from(d.byte()) - 8).collect();
                 let null_vr = d.byte() % 16 == 0;
                 let null_val = d.byte() % 16 == 0;
-                let vp = if null_vr { std::ptr::null() } else { vrs.as_ptr() };
+                let vp = if null_vr {
+                    std::ptr::null()
+                } else {
+                    vrs.as_ptr()
+                };
                 let which = d.byte() % 8;
                 self.check(live, || unsafe {
-                    let rp = if null_val { std::ptr::null_mut() } else { reals.as_mut_ptr() };
-                    let ip = if null_val { std::ptr::null_mut() } else { ints.as_mut_ptr() };
+                    let rp = if null_val {
+                        std::ptr::null_mut()
+                    } else {
+                        reals.as_mut_ptr()
+                    };
+                    let ip = if null_val {
+                        std::ptr::null_mut()
+                    } else {
+                        ints.as_mut_ptr()
+                    };
                     match which {
                         0 => fmi2SetReal::<M>(c, vp, n, rp),
                         1 => fmi2GetReal::<M>(c, vp, n, rp),
@@ -203,7 +241,11 @@ impl Harness {
                 let mut now = 0.0;
                 unsafe { fmi2GetRealStatus::<M>(c, FMI2_LAST_SUCCESSFUL_TIME, &mut now) };
                 let t = if d.byte() % 4 == 0 { d.f64() } else { now };
-                let h = if d.byte() % 4 == 0 { d.f64() } else { 1e-3 * f64::from(d.byte() % 10) };
+                let h = if d.byte() % 4 == 0 {
+                    d.f64()
+                } else {
+                    1e-3 * f64::from(d.byte() % 10)
+                };
                 self.check(live, || unsafe { fmi2DoStep::<M>(c, t, h, 1) });
             }
             11 => {
@@ -236,8 +278,14 @@ impl Harness {
                 let (c, live) = self.component(d);
                 let s = self.states[d.byte() as usize % self.states.len()];
                 let mut size = 0usize;
-                self.check(live, || unsafe { fmi2SerializedFMUstateSize::<M>(c, s, &mut size) });
-                let size = if d.byte() % 4 == 0 { size.saturating_sub(1 + d.byte() as usize) } else { size };
+                self.check(live, || unsafe {
+                    fmi2SerializedFMUstateSize::<M>(c, s, &mut size)
+                });
+                let size = if d.byte() % 4 == 0 {
+                    size.saturating_sub(1 + d.byte() as usize)
+                } else {
+                    size
+                };
                 let mut buf = vec![0u8; size];
                 let mut ok = FMI2_ERROR;
                 self.check(live, || {
@@ -271,11 +319,18 @@ impl Harness {
             }
             16 => {
                 let (c, live) = self.component(d);
-                let names = [c"logCalls".as_ptr(), c"logStatusError".as_ptr(), c"bogus".as_ptr(), std::ptr::null()];
+                let names = [
+                    c"logCalls".as_ptr(),
+                    c"logStatusError".as_ptr(),
+                    c"bogus".as_ptr(),
+                    std::ptr::null(),
+                ];
                 let n = (d.byte() % 3) as usize;
                 let cats: Vec<fmi2String> = (0..n).map(|_| names[d.byte() as usize % 4]).collect();
                 let on = i32::from(d.byte() % 2);
-                self.check(live, || unsafe { fmi2SetDebugLogging::<M>(c, on, n, cats.as_ptr()) });
+                self.check(live, || unsafe {
+                    fmi2SetDebugLogging::<M>(c, on, n, cats.as_ptr())
+                });
             }
             _ => {
                 let (c, live) = self.component(d);
@@ -290,9 +345,29 @@ impl Harness {
                         2 => fmi2GetIntegerStatus::<M>(c, 0, &mut i),
                         3 => fmi2GetStatus::<M>(c, 0, &mut s),
                         4 => fmi2CancelStep::<M>(c),
-                        5 => fmi2GetDirectionalDerivative::<M>(c, std::ptr::null(), 0, std::ptr::null(), 0, std::ptr::null(), std::ptr::null_mut()),
-                        6 => fmi2SetRealInputDerivatives::<M>(c, std::ptr::null(), 0, std::ptr::null(), std::ptr::null()),
-                        _ => fmi2GetRealOutputDerivatives::<M>(c, std::ptr::null(), 0, std::ptr::null(), std::ptr::null_mut()),
+                        5 => fmi2GetDirectionalDerivative::<M>(
+                            c,
+                            std::ptr::null(),
+                            0,
+                            std::ptr::null(),
+                            0,
+                            std::ptr::null(),
+                            std::ptr::null_mut(),
+                        ),
+                        6 => fmi2SetRealInputDerivatives::<M>(
+                            c,
+                            std::ptr::null(),
+                            0,
+                            std::ptr::null(),
+                            std::ptr::null(),
+                        ),
+                        _ => fmi2GetRealOutputDerivatives::<M>(
+                            c,
+                            std::ptr::null(),
+                            0,
+                            std::ptr::null(),
+                            std::ptr::null_mut(),
+                        ),
                     }
                 });
             }

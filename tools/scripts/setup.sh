@@ -7,7 +7,7 @@ set -euo pipefail
 
 step() { printf '\n== %s\n' "$*"; }
 
-APT_PACKAGES=(gcc pkg-config libfontconfig1-dev libfreetype-dev fonts-dejavu-core binutils python3-venv)
+APT_PACKAGES=(gcc g++ pkg-config libfontconfig1-dev libfreetype-dev fonts-dejavu-core binutils python3-venv valgrind)
 
 setup_apt() {
     local missing=() p

@@ -20,5 +20,22 @@ cargo test --release --workspace
 step "package target/fmu/PrnnAbc.fmu"
 cargo xtask fmu
 
-step "pytest (fmpy, FMU Manipulation Toolbox, lxml)"
+step "leaks: 10,000 FMU lifecycles under valgrind"
+cargo build --release --quiet -p prnn-abc --example lifecycle
+valgrind -q --leak-check=full --errors-for-leak-kinds=definite,indirect --error-exitcode=1 \
+    target/release/examples/lifecycle 10000
+
+step "fuzz smoke run (libFuzzer + AddressSanitizer, ${FUZZ_SECONDS:-60} s)"
+command -v cargo-fuzz >/dev/null 2>&1 || cargo install --locked --quiet cargo-fuzz
+# cargo fuzz passes nightly-only flags (-Zsanitizer=address); RUSTC_BOOTSTRAP lets the stable
+# toolchain accept them.
+mkdir -p target
+if ! (cd fuzz && RUSTC_BOOTSTRAP=1 cargo fuzz run -O fmi2_calls -- \
+    -max_total_time="${FUZZ_SECONDS:-60}" -print_final_stats=1) > target/fuzz-smoke.log 2>&1; then
+    tail -60 target/fuzz-smoke.log
+    exit 1
+fi
+grep -E "^(Done|stat::number_of_executed_units)" target/fuzz-smoke.log
+
+step "pytest (fmpy, FMU Manipulation Toolbox, lxml, pythonfmu)"
 .venv/bin/python -m pytest -q tests/python

@@ -10,3 +10,4 @@ pub mod output;
 pub mod package;
 pub mod run;
 pub mod scenario;
+pub mod soak;

@@ -76,6 +76,14 @@ enum Command {
     },
     /// Prints the agreement of the rapier plant with the analytic model (dt x substeps).
     RapierTable,
+    /// Soak test: a very long closed loop through the FMI functions (default 10^8 periods of
+    /// 1 ms, about 28 simulated hours); fails on a NaN, a bound violation, non-physical estimates
+    /// or an unbounded covariance.
+    Soak {
+        /// Control periods.
+        #[arg(long, default_value_t = 100_000_000)]
+        periods: u64,
+    },
     /// Runs the controller core in closed loop with the analytic plant (no FMU) and prints its
     /// metrics.
     ClosedLoop,
@@ -172,6 +180,11 @@ fn main() -> Result<()> {
                 open_loop::run(&fmu, &table, stop, step_size, &parse_starts(&starts)?)?;
             output::write_csv(&out_csv, &columns, &rows)?;
             println!("wrote {} ({} rows)", out_csv.display(), rows.len());
+            Ok(())
+        }
+        Command::Soak { periods } => {
+            let r = xtask::soak::soak(periods)?;
+            println!("{r:#?}");
             Ok(())
         }
         Command::RapierTable => {

@@ -1,0 +1,97 @@
+//! Runs N instantiate / initialize / step / save-restore-serialize / free cycles through the FMI
+//! 2.0 functions and prints the resident memory after every tenth of them, for leak checks:
+//!
+//! ```sh
+//! cargo build --release -p prnn-abc --example lifecycle
+//! valgrind --leak-check=full --errors-for-leak-kinds=definite,indirect --error-exitcode=1 \
+//!     target/release/examples/lifecycle 10000
+//! ```
+
+use prnn_abc::cosim::CoSimModel;
+use prnn_abc::fmi2::api::*;
+use prnn_abc::fmi2::types::*;
+use prnn_abc::prnn_fmu::PrnnAbcModel as M;
+use std::ffi::CString;
+
+fn resident_kib() -> u64 {
+    std::fs::read_to_string("/proc/self/statm")
+        .ok()
+        .and_then(|s| s.split_whitespace().nth(1)?.parse::<u64>().ok())
+        .map_or(0, |pages| pages * 4)
+}
+
+fn main() {
+    let cycles: u64 = std::env::args()
+        .nth(1)
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(10_000);
+    let functions = fmi2CallbackFunctions {
+        logger: None,
+        allocateMemory: None,
+        freeMemory: None,
+        stepFinished: None,
+        componentEnvironment: std::ptr::null_mut(),
+    };
+    let guid = CString::new(M::guid()).unwrap();
+    let mut rss = Vec::new();
+    for cycle in 0..cycles {
+        unsafe {
+            let c = fmi2Instantiate::<M>(
+                c"leak".as_ptr(),
+                FMI2_CO_SIMULATION,
+                guid.as_ptr(),
+                c"".as_ptr(),
+                &functions,
+                0,
+                0,
+            );
+            assert!(!c.is_null());
+            assert_eq!(fmi2SetupExperiment::<M>(c, 0, 0.0, 0.0, 0, 0.0), FMI2_OK);
+            assert_eq!(fmi2EnterInitializationMode::<M>(c), FMI2_OK);
+            assert_eq!(
+                fmi2SetReal::<M>(c, [0u32].as_ptr(), 1, [0.2].as_ptr()),
+                FMI2_OK
+            );
+            assert_eq!(fmi2ExitInitializationMode::<M>(c), FMI2_OK);
+            let mut u = 0.0;
+            for k in 0..10 {
+                assert_eq!(fmi2GetReal::<M>(c, [10u32].as_ptr(), 1, &mut u), FMI2_OK);
+                assert_eq!(fmi2DoStep::<M>(c, k as f64 * 1e-3, 1e-3, 1), FMI2_OK);
+            }
+            // Save, serialize, deserialize, restore; a rejected call and a leaked state too:
+            // FreeInstance must free the states the importer forgot.
+            let mut state: fmi2FMUstate = std::ptr::null_mut();
+            assert_eq!(fmi2GetFMUstate::<M>(c, &mut state), FMI2_OK);
+            let mut size = 0;
+            assert_eq!(
+                fmi2SerializedFMUstateSize::<M>(c, state, &mut size),
+                FMI2_OK
+            );
+            let mut buf = vec![0u8; size];
+            assert_eq!(
+                fmi2SerializeFMUstate::<M>(c, state, buf.as_mut_ptr().cast(), size),
+                FMI2_OK
+            );
+            let mut copy: fmi2FMUstate = std::ptr::null_mut();
+            assert_eq!(
+                fmi2DeSerializeFMUstate::<M>(c, buf.as_ptr().cast(), size, &mut copy),
+                FMI2_OK
+            );
+            assert_eq!(fmi2SetFMUstate::<M>(c, copy), FMI2_OK);
+            assert_eq!(fmi2DoStep::<M>(c, 0.5, 1e-3, 1), FMI2_ERROR);
+            assert_eq!(fmi2FreeFMUstate::<M>(c, &mut state), FMI2_OK);
+            fmi2FreeInstance::<M>(c);
+        }
+        if (cycle + 1) % (cycles / 10).max(1) == 0 {
+            rss.push(resident_kib());
+        }
+    }
+    println!("cycles: {cycles}");
+    println!("resident memory after each tenth (KiB): {rss:?}");
+    if let (Some(first), Some(last)) = (rss.first(), rss.last()) {
+        println!(
+            "growth from the first tenth to the end: {} KiB",
+            *last as i64 - *first as i64
+        );
+    }
+}
