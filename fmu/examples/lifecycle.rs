@@ -25,13 +25,7 @@ fn main() {
         .nth(1)
         .and_then(|s| s.parse().ok())
         .unwrap_or(10_000);
-    let functions = fmi2CallbackFunctions {
-        logger: None,
-        allocateMemory: None,
-        freeMemory: None,
-        stepFinished: None,
-        componentEnvironment: std::ptr::null_mut(),
-    };
+    let functions = fmi2CallbackFunctions::silent();
     let guid = CString::new(M::guid()).unwrap();
     let mut rss = Vec::new();
     for cycle in 0..cycles {

@@ -13,13 +13,7 @@ const STEPS: usize = 3000;
 
 /// One closed loop through the FMI functions from x1(0) = `x1_0`; returns every output bitwise.
 fn run(x1_0: f64) -> Vec<u64> {
-    let functions = fmi2CallbackFunctions {
-        logger: None,
-        allocateMemory: None,
-        freeMemory: None,
-        stepFinished: None,
-        componentEnvironment: std::ptr::null_mut(),
-    };
+    let functions = fmi2CallbackFunctions::silent();
     let guid = CString::new(M::guid()).unwrap();
     let name = CString::new(format!("thread-{x1_0}")).unwrap();
     let c = unsafe {

@@ -362,13 +362,7 @@ extern "C" {
 }
 
 fn binary_path(dir: &Path, id: &str) -> Result<PathBuf> {
-    let (platform, suffix) = match (std::env::consts::OS, std::env::consts::ARCH) {
-        ("linux", "x86_64") => ("linux64", "so"),
-        ("linux", "x86") => ("linux32", "so"),
-        ("macos", _) => ("darwin64", "dylib"),
-        ("windows", "x86_64") => ("win64", "dll"),
-        (os, arch) => bail!("no FMI 2.0 platform folder for {os}/{arch}"),
-    };
+    let (platform, suffix) = crate::package::platform()?;
     let path = dir
         .join("binaries")
         .join(platform)

@@ -69,6 +69,53 @@ fn range_of(series: &[&[f64]], pad: f64) -> (f64, f64) {
     (lo - pad * span, hi + pad * span)
 }
 
+/// One curve of a panel: label, values (one per time point) and style.
+struct Curve {
+    label: String,
+    values: Vec<f64>,
+    style: ShapeStyle,
+}
+
+/// Draws one panel of time series, with horizontal guide lines at `guides`.
+fn panel(
+    area: &DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>,
+    caption: &str,
+    time: &[f64],
+    curves: &[Curve],
+    guides: &[f64],
+) -> Result<()> {
+    let t_end = time.last().copied().unwrap_or(1.0);
+    let mut all: Vec<&[f64]> = curves.iter().map(|c| c.values.as_slice()).collect();
+    all.push(guides);
+    let (lo, hi) = range_of(&all, 0.06);
+    let mut chart = ChartBuilder::on(area)
+        .margin(10)
+        .x_label_area_size(30)
+        .y_label_area_size(70)
+        .caption(caption, ("sans-serif", 18))
+        .build_cartesian_2d(0.0..t_end, lo..hi)?;
+    chart.configure_mesh().x_desc("t / s").draw()?;
+    for &g in guides {
+        chart.draw_series(LineSeries::new([(0.0, g), (t_end, g)], BLACK.mix(0.5)))?;
+    }
+    for c in curves {
+        let style = c.style;
+        chart
+            .draw_series(LineSeries::new(
+                time.iter().copied().zip(c.values.iter().copied()),
+                style,
+            ))?
+            .label(c.label.as_str())
+            .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], style));
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .draw()?;
+    Ok(())
+}
+
 /// Draws the figure of one scenario: angle with reference, force with its bounds, phi, and the
 /// estimates relative to the true values; the runs of several plants are overlaid.
 pub fn plot(path: &Path, title: &str, runs: &[&RunResult]) -> Result<()> {
@@ -78,151 +125,71 @@ pub fn plot(path: &Path, title: &str, runs: &[&RunResult]) -> Result<()> {
     header.titled(title, ("sans-serif", 24))?;
     let panels = body.split_evenly((4, 1));
     let time = runs[0].column("time").unwrap_or_default();
-    let t_end = time.last().copied().unwrap_or(1.0);
-    let col = |r: &RunResult, n: &str| r.column(n).unwrap_or_default();
+    let per_plant = |name: &str, column: &str| -> Vec<Curve> {
+        runs.iter()
+            .enumerate()
+            .map(|(i, r)| Curve {
+                label: format!("{name} ({})", r.plant.name()),
+                values: r.column(column).unwrap_or_default(),
+                style: PLANT_COLORS[i % 2].stroke_width(1),
+            })
+            .collect()
+    };
 
-    // 1. Angle and reference.
-    let angles: Vec<Vec<f64>> = runs.iter().map(|r| col(r, "plant.x1")).collect();
-    let reference = col(runs[0], "x1d");
-    let mut all: Vec<&[f64]> = angles.iter().map(|v| v.as_slice()).collect();
-    all.push(&reference);
-    let (lo, hi) = range_of(&all, 0.05);
-    let mut chart = ChartBuilder::on(&panels[0])
-        .margin(10)
-        .x_label_area_size(30)
-        .y_label_area_size(70)
-        .caption("pole angle x1 / rad", ("sans-serif", 18))
-        .build_cartesian_2d(0.0..t_end, lo..hi)?;
-    chart.configure_mesh().x_desc("t / s").draw()?;
-    chart
-        .draw_series(LineSeries::new(
-            time.iter().copied().zip(reference.iter().copied()),
-            &BLACK,
-        ))?
-        .label("x1d")
-        .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], BLACK));
-    for (i, (r, a)) in runs.iter().zip(&angles).enumerate() {
-        let c = PLANT_COLORS[i % 2];
-        chart
-            .draw_series(LineSeries::new(
-                time.iter().copied().zip(a.iter().copied()),
-                c,
-            ))?
-            .label(format!("x1 ({})", r.plant.name()))
-            .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], c));
-    }
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.8))
-        .border_style(BLACK)
-        .draw()?;
+    let mut angle = vec![Curve {
+        label: "x1d".into(),
+        values: runs[0].column("x1d").unwrap_or_default(),
+        style: BLACK.stroke_width(1),
+    }];
+    angle.extend(per_plant("x1", "plant.x1"));
+    panel(&panels[0], "pole angle x1 / rad", &time, &angle, &[])?;
 
-    // 2. Force and bounds.
-    let forces: Vec<Vec<f64>> = runs.iter().map(|r| col(r, "u")).collect();
     let (u_min, u_max) = runs[0].bounds;
-    let bounds = [u_min, u_max];
-    let mut all: Vec<&[f64]> = forces.iter().map(|v| v.as_slice()).collect();
-    all.push(&bounds);
-    let (lo, hi) = range_of(&all, 0.08);
-    let mut chart = ChartBuilder::on(&panels[1])
-        .margin(10)
-        .x_label_area_size(30)
-        .y_label_area_size(70)
-        .caption("force u / N with bounds", ("sans-serif", 18))
-        .build_cartesian_2d(0.0..t_end, lo..hi)?;
-    chart.configure_mesh().x_desc("t / s").draw()?;
-    for b in bounds {
-        chart.draw_series(LineSeries::new([(0.0, b), (t_end, b)], BLACK.mix(0.5)))?;
-    }
-    for (i, (r, f)) in runs.iter().zip(&forces).enumerate() {
-        let c = PLANT_COLORS[i % 2];
-        chart
-            .draw_series(LineSeries::new(
-                time.iter().copied().zip(f.iter().copied()),
-                c,
-            ))?
-            .label(format!("u ({})", r.plant.name()))
-            .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], c));
-    }
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.8))
-        .border_style(BLACK)
-        .draw()?;
+    panel(
+        &panels[1],
+        "force u / N with bounds",
+        &time,
+        &per_plant("u", "u"),
+        &[u_min, u_max],
+    )?;
+    panel(
+        &panels[2],
+        "network state phi",
+        &time,
+        &per_plant("phi", "phi"),
+        &[],
+    )?;
 
-    // 3. Network state.
-    let phis: Vec<Vec<f64>> = runs.iter().map(|r| col(r, "phi")).collect();
-    let all: Vec<&[f64]> = phis.iter().map(|v| v.as_slice()).collect();
-    let (lo, hi) = range_of(&all, 0.05);
-    let mut chart = ChartBuilder::on(&panels[2])
-        .margin(10)
-        .x_label_area_size(30)
-        .y_label_area_size(70)
-        .caption("network state phi", ("sans-serif", 18))
-        .build_cartesian_2d(0.0..t_end, lo..hi)?;
-    chart.configure_mesh().x_desc("t / s").draw()?;
-    for (i, (r, p)) in runs.iter().zip(&phis).enumerate() {
-        let c = PLANT_COLORS[i % 2];
-        chart
-            .draw_series(LineSeries::new(
-                time.iter().copied().zip(p.iter().copied()),
-                c,
-            ))?
-            .label(format!("phi ({})", r.plant.name()))
-            .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], c));
-    }
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.8))
-        .border_style(BLACK)
-        .draw()?;
-
-    // 4. Estimates relative to the plant's true values.
-    let mut ratios = Vec::new();
-    for r in runs {
+    let mut estimates = Vec::new();
+    for (i, r) in runs.iter().enumerate() {
         for (j, name) in ["theta1_hat", "theta2_hat", "theta3_hat"]
             .iter()
             .enumerate()
         {
-            let v: Vec<f64> = col(r, name).iter().map(|x| x / r.true_theta[j]).collect();
-            ratios.push((r.plant, j, v));
+            let color = THETA_COLORS[j];
+            estimates.push(Curve {
+                label: format!("{name} ({})", r.plant.name()),
+                values: r
+                    .column(name)
+                    .unwrap_or_default()
+                    .iter()
+                    .map(|x| x / r.true_theta[j])
+                    .collect(),
+                style: if i == 0 {
+                    color.stroke_width(2)
+                } else {
+                    color.mix(0.5).stroke_width(1)
+                },
+            });
         }
     }
-    let mut all: Vec<&[f64]> = ratios.iter().map(|(_, _, v)| v.as_slice()).collect();
-    let one = [1.0];
-    all.push(&one);
-    let (lo, hi) = range_of(&all, 0.05);
-    let mut chart = ChartBuilder::on(&panels[3])
-        .margin(10)
-        .x_label_area_size(30)
-        .y_label_area_size(70)
-        .caption(
-            "RLS estimates / true values (1 = exact)",
-            ("sans-serif", 18),
-        )
-        .build_cartesian_2d(0.0..t_end, lo..hi)?;
-    chart.configure_mesh().x_desc("t / s").draw()?;
-    chart.draw_series(LineSeries::new([(0.0, 1.0), (t_end, 1.0)], BLACK.mix(0.5)))?;
-    for (plant, j, v) in &ratios {
-        let c = THETA_COLORS[*j];
-        let style = if *plant == runs[0].plant {
-            c.stroke_width(2)
-        } else {
-            c.mix(0.5).stroke_width(1)
-        };
-        chart
-            .draw_series(LineSeries::new(
-                time.iter().copied().zip(v.iter().copied()),
-                style,
-            ))?
-            .label(format!("theta{}_hat ({})", j + 1, plant.name()))
-            .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], style));
-    }
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.8))
-        .border_style(BLACK)
-        .draw()?;
+    panel(
+        &panels[3],
+        "RLS estimates / true values (1 = exact)",
+        &time,
+        &estimates,
+        &[1.0],
+    )?;
     root.present()
         .with_context(|| format!("writing {}", path.display()))?;
     Ok(())

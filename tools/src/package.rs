@@ -25,7 +25,7 @@ pub fn target_dir() -> PathBuf {
 }
 
 /// The platform folder of `binaries/` for this machine, and the library's file suffix.
-fn platform() -> Result<(&'static str, &'static str)> {
+pub fn platform() -> Result<(&'static str, &'static str)> {
     match (std::env::consts::OS, std::env::consts::ARCH) {
         ("linux", "x86_64") => Ok(("linux64", "so")),
         ("linux", "x86") => Ok(("linux32", "so")),

@@ -37,13 +37,7 @@ pub struct SoakReport {
 /// Runs `periods` control periods of 1 ms.
 pub fn soak(periods: u64) -> Result<SoakReport> {
     let h = 1e-3;
-    let functions = fmi2CallbackFunctions {
-        logger: None,
-        allocateMemory: None,
-        freeMemory: None,
-        stepFinished: None,
-        componentEnvironment: std::ptr::null_mut(),
-    };
+    let functions = fmi2CallbackFunctions::silent();
     let guid = CString::new(M::guid())?;
     let var = |n: &str| {
         M::variable_by_name(n)

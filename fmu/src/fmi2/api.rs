@@ -15,6 +15,17 @@ fn err<T>(msg: impl Into<String>) -> Result<T, ModelError> {
     Err(ModelError(msg.into()))
 }
 
+/// The answer to an access of a type the model has no variables of: fine for a zero count, an
+/// unknown value reference otherwise.
+fn no_variables_of(ty: &str, vrs: &[fmi2ValueReference]) -> R {
+    match vrs.first() {
+        Some(vr) => err(format!(
+            "unknown value reference {vr}: the model has no {ty} variables"
+        )),
+        None => Ok(FMI2_OK),
+    }
+}
+
 /// `fmi2Instantiate` for model `M`.
 ///
 /// # Safety
@@ -295,12 +306,7 @@ pub unsafe fn fmi2GetBoolean<M: CoSimModel>(
     guard::<M>(c, Func::GetBoolean, |_| {
         let vrs = unsafe { c_slice(vr, n, "vr") }?;
         unsafe { c_slice_mut(value, n, "value") }?;
-        match vrs.first() {
-            Some(vr) => err(format!(
-                "unknown value reference {vr}: the model has no Boolean variables"
-            )),
-            None => Ok(FMI2_OK),
-        }
+        no_variables_of("Boolean", vrs)
     })
 }
 
@@ -317,12 +323,7 @@ pub unsafe fn fmi2GetString<M: CoSimModel>(
     guard::<M>(c, Func::GetString, |_| {
         let vrs = unsafe { c_slice(vr, n, "vr") }?;
         unsafe { c_slice_mut(value, n, "value") }?;
-        match vrs.first() {
-            Some(vr) => err(format!(
-                "unknown value reference {vr}: the model has no String variables"
-            )),
-            None => Ok(FMI2_OK),
-        }
+        no_variables_of("String", vrs)
     })
 }
 
@@ -383,12 +384,7 @@ pub unsafe fn fmi2SetBoolean<M: CoSimModel>(
     guard::<M>(c, Func::SetBoolean, |_| {
         let vrs = unsafe { c_slice(vr, n, "vr") }?;
         unsafe { c_slice(value, n, "value") }?;
-        match vrs.first() {
-            Some(vr) => err(format!(
-                "unknown value reference {vr}: the model has no Boolean variables"
-            )),
-            None => Ok(FMI2_OK),
-        }
+        no_variables_of("Boolean", vrs)
     })
 }
 
@@ -405,12 +401,7 @@ pub unsafe fn fmi2SetString<M: CoSimModel>(
     guard::<M>(c, Func::SetString, |_| {
         let vrs = unsafe { c_slice(vr, n, "vr") }?;
         unsafe { c_slice(value, n, "value") }?;
-        match vrs.first() {
-            Some(vr) => err(format!(
-                "unknown value reference {vr}: the model has no String variables"
-            )),
-            None => Ok(FMI2_OK),
-        }
+        no_variables_of("String", vrs)
     })
 }
 

@@ -92,6 +92,19 @@ pub struct fmi2CallbackFunctions {
     pub componentEnvironment: fmi2ComponentEnvironment,
 }
 
+impl fmi2CallbackFunctions {
+    /// Callbacks without a logger, for in-process use where messages are not wanted.
+    pub const fn silent() -> Self {
+        Self {
+            logger: None,
+            allocateMemory: None,
+            freeMemory: None,
+            stepFinished: None,
+            componentEnvironment: std::ptr::null_mut(),
+        }
+    }
+}
+
 /// The platform string returned by `fmi2GetTypesPlatform`.
 pub const TYPES_PLATFORM: &std::ffi::CStr = c"default";
 /// The version string returned by `fmi2GetVersion`.
