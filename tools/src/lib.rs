@@ -2,6 +2,7 @@
 //! master, scenario files, output (CSV, PNG) and the demo.
 #![warn(missing_docs)]
 
+pub mod bench;
 pub mod demo;
 pub mod fmi2_import;
 pub mod master;

@@ -76,6 +76,9 @@ enum Command {
     },
     /// Prints the agreement of the rapier plant with the analytic model (dt x substeps).
     RapierTable,
+    /// Measures the cost of a control period: controller core, FMI functions in process, the
+    /// packaged shared library through the importer, and both plants.
+    Bench,
     /// Soak test: a very long closed loop through the FMI functions (default 10^8 periods of
     /// 1 ms, about 28 simulated hours); fails on a NaN, a bound violation, non-physical estimates
     /// or an unbounded covariance.
@@ -187,6 +190,7 @@ fn main() -> Result<()> {
             println!("{r:#?}");
             Ok(())
         }
+        Command::Bench => xtask::bench::run(&package::build_fmu()?),
         Command::RapierTable => {
             rapier_table();
             Ok(())

@@ -202,17 +202,13 @@ pub unsafe fn fmi2Reset<M: CoSimModel>(c: fmi2Component) -> fmi2Status {
     })
 }
 
-/// Looks up every value reference of a call before anything is read or written.
+/// The variable of value reference `vr` and type `ty`.
 fn lookup<M: CoSimModel>(
-    vrs: &[fmi2ValueReference],
+    vr: fmi2ValueReference,
     ty: VarType,
-) -> Result<Vec<&'static crate::cosim::Variable<M::Access>>, ModelError> {
-    vrs.iter()
-        .map(|&vr| {
-            M::variable(vr, ty)
-                .ok_or_else(|| ModelError(format!("unknown value reference {vr} for type {ty:?}")))
-        })
-        .collect()
+) -> Result<&'static crate::cosim::Variable<M::Access>, ModelError> {
+    M::variable(vr, ty)
+        .ok_or_else(|| ModelError(format!("unknown value reference {vr} for type {ty:?}")))
 }
 
 /// Whether `var` may be set in `state` (FMI 2.0, section 4.2.4: before the end of initialization
@@ -229,7 +225,7 @@ fn check_settable<A>(var: &crate::cosim::Variable<A>, state: State) -> Result<()
 }
 
 /// Applies a batch of writes to a copy of the model and commits it only if every write and the
-/// validation after it succeed, so a rejected call changes nothing.
+/// validation after it succeed, so a rejected call changes nothing. Allocates nothing.
 fn set_batch<M: CoSimModel, T: Copy>(
     inst: &mut Instance<M>,
     vrs: &[fmi2ValueReference],
@@ -237,11 +233,11 @@ fn set_batch<M: CoSimModel, T: Copy>(
     ty: VarType,
     mut write: impl FnMut(&mut M, &crate::cosim::Variable<M::Access>, T) -> Result<(), ModelError>,
 ) -> R {
-    let vars = lookup::<M>(vrs, ty)?;
     let state = inst.current.state;
     let mut model = inst.current.model.clone();
     let mut parameter_changed = false;
-    for (var, &value) in vars.iter().zip(values) {
+    for (&vr, &value) in vrs.iter().zip(values) {
+        let var = lookup::<M>(vr, ty)?;
         check_settable(var, state)?;
         write(&mut model, var, value)?;
         parameter_changed |= var.causality == Causality::Parameter;
@@ -266,8 +262,11 @@ pub unsafe fn fmi2GetReal<M: CoSimModel>(
     guard::<M>(c, Func::GetReal, |inst| {
         let vrs = unsafe { c_slice(vr, n, "vr") }?;
         let out = unsafe { c_slice_mut(value, n, "value") }?;
-        for (var, slot) in lookup::<M>(vrs, VarType::Real)?.into_iter().zip(out) {
-            *slot = inst.current.model.get_real(var)?;
+        for (&vr, slot) in vrs.iter().zip(out) {
+            *slot = inst
+                .current
+                .model
+                .get_real(lookup::<M>(vr, VarType::Real)?)?;
         }
         Ok(FMI2_OK)
     })
@@ -286,8 +285,11 @@ pub unsafe fn fmi2GetInteger<M: CoSimModel>(
     guard::<M>(c, Func::GetInteger, |inst| {
         let vrs = unsafe { c_slice(vr, n, "vr") }?;
         let out = unsafe { c_slice_mut(value, n, "value") }?;
-        for (var, slot) in lookup::<M>(vrs, VarType::Integer)?.into_iter().zip(out) {
-            *slot = inst.current.model.get_integer(var)?;
+        for (&vr, slot) in vrs.iter().zip(out) {
+            *slot = inst
+                .current
+                .model
+                .get_integer(lookup::<M>(vr, VarType::Integer)?)?;
         }
         Ok(FMI2_OK)
     })
