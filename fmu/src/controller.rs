@@ -49,7 +49,9 @@ pub struct ControllerParams {
     pub c2: f64,
     /// Tracking weight `T` of the cost (eq. 19), dimensionless; typical 1.
     pub t: f64,
-    /// Effort weight `R` of the cost (eq. 19) in (rad/s^2)^2/N^2; typical 0.01.
+    /// Effort weight `R` of the cost (eq. 19) in (rad/s^2)^2/N^2; typical 0.01. The paper's
+    /// stability proof assumes `R = 0` (eq. 60, ERRATA 11); with `R > 0` the QP minimiser is the
+    /// backstepping force scaled by `T B^2 / (T B^2 + R)`, so keep `R` small against `T B^2`.
     pub r: f64,
     /// Network rate `lambda = 1/vartheta` in 1/s (ERRATA 6); typical 1000.
     pub prnn_rate: f64,

@@ -150,7 +150,8 @@ impl ModelParams {
 }
 
 /// Drift term `A` from regression parameters (ERRATA B.8):
-/// `A = (g th2 sin x1 - th1 x2^2 sin x1 cos x1) / (4/3 - th1 cos^2 x1)`, in rad/s^2.
+/// `A = (g th2 sin x1 - th1 x2^2 sin x1 cos x1) / (4/3 - th1 cos^2 x1)`, in rad/s^2. It uses the
+/// velocity squared, as eq. 1 does; the paper's eq. 42 writes the acceleration (ERRATA 18).
 pub fn a_from_theta(theta: &Theta, g: f64, x: PoleState) -> f64 {
     let (s, c) = x.x1.sin_cos();
     (g * theta[1] * s - theta[0] * x.x2 * x.x2 * s * c) / (4.0 / 3.0 - theta[0] * c * c)
