@@ -48,7 +48,10 @@ fn round_trip_restores_every_field() {
     let back = deserialize_snapshot::<M>(&serialize_snapshot(&s)).unwrap();
     assert_eq!(back.model, s.model);
     assert_eq!(back.state, s.state);
-    assert_eq!((back.start_time, back.stop_time, back.time), (0.0, Some(10.0), 0.02));
+    assert_eq!(
+        (back.start_time, back.stop_time, back.time),
+        (0.0, Some(10.0), 0.02)
+    );
 }
 
 #[test]
@@ -71,7 +74,11 @@ fn deeper_checks_hold_even_with_a_valid_checksum() {
     let mut v = blob.clone();
     v[8] = 9;
     reseal(&mut v);
-    assert!(error_of(&v).contains("format version 9"), "{}", error_of(&v));
+    assert!(
+        error_of(&v).contains("format version 9"),
+        "{}",
+        error_of(&v)
+    );
     // The GUID (a digit inside it).
     let mut g = blob.clone();
     g[20] = if g[20] == b'0' { b'1' } else { b'0' };
@@ -83,7 +90,11 @@ fn deeper_checks_hold_even_with_a_valid_checksum() {
     let mut l = blob.clone();
     l[payload] = 7;
     reseal(&mut l);
-    assert!(error_of(&l).contains("layout version 7"), "{}", error_of(&l));
+    assert!(
+        error_of(&l).contains("layout version 7"),
+        "{}",
+        error_of(&l)
+    );
     // A non-finite value inside the payload (phi is somewhere in it: NaN everywhere fails).
     let mut nan = blob.clone();
     let end = nan.len() - 4;
