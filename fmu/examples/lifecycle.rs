@@ -3,9 +3,13 @@
 //!
 //! ```sh
 //! cargo build --release -p prnn-abc --example lifecycle
+//! target/release/examples/lifecycle 10000 --check-flat   # fails if memory grows by > 256 KiB
 //! valgrind --leak-check=full --errors-for-leak-kinds=definite,indirect --error-exitcode=1 \
 //!     target/release/examples/lifecycle 10000
 //! ```
+//!
+//! (Under valgrind the resident memory grows by valgrind's own free-list quarantine; check
+//! flatness natively.)
 
 use prnn_abc::cosim::CoSimModel;
 use prnn_abc::fmi2::api::*;

@@ -5,7 +5,8 @@
 # missing.
 set -euo pipefail
 
-step() { printf '\n== %s\n' "$*"; }
+SECONDS=0
+step() { printf '\n== [%4ds] %s\n' "$SECONDS" "$*"; }
 
 APT_PACKAGES=(gcc g++ pkg-config libfontconfig1-dev libfreetype-dev fonts-dejavu-core binutils python3-venv valgrind)
 

@@ -20,10 +20,13 @@ cargo test --release --workspace
 step "package target/fmu/PrnnAbc.fmu"
 cargo xtask fmu
 
-step "leaks: 10,000 FMU lifecycles under valgrind"
+step "leaks: 10,000 FMU lifecycles, natively (memory flat) and under valgrind"
 cargo build --release --quiet -p prnn-abc --example lifecycle
-valgrind -q --leak-check=full --errors-for-leak-kinds=definite,indirect --error-exitcode=1 \
-    target/release/examples/lifecycle 10000
+target/release/examples/lifecycle 10000 --check-flat
+# "Possibly lost" is the live-instance registry, a static hash set that valgrind sees through an
+# interior pointer; definite and indirect leaks fail the run.
+valgrind -q --leak-check=full --show-possibly-lost=no --errors-for-leak-kinds=definite,indirect \
+    --error-exitcode=1 target/release/examples/lifecycle 10000
 
 step "fuzz smoke run (libFuzzer + AddressSanitizer, ${FUZZ_SECONDS:-60} s)"
 command -v cargo-fuzz >/dev/null 2>&1 || cargo install --locked --quiet cargo-fuzz
