@@ -147,3 +147,65 @@ fn robust_rls_adapts_a_model_fifty_percent_too_large_under_a_sine_disturbance() 
     assert!(r.metrics.rms_error < 0.01, "rms {}", r.metrics.rms_error);
     assert!(r.metrics.max_abs_u <= 10.0);
 }
+
+#[test]
+fn robust_rls_with_the_measured_acceleration_adapts_too() {
+    let truth = ModelParams::default();
+    let mut params = ControllerParams::default();
+    params.model.m_c *= 1.5;
+    params.model.m *= 1.5;
+    params.model.l *= 1.5;
+    params.acceleration_source = prnn_abc::AccelerationSource::Measured;
+    let r = run(
+        params,
+        truth,
+        0.2,
+        ReferenceSignal::Sine {
+            amplitude: std::f64::consts::PI / 30.0,
+            omega: 1.0,
+        },
+        |t| 0.1 * (2.0 * t).sin(),
+        20.0,
+    );
+    println!(
+        "{:?} theta {:?} true {:?}",
+        r.metrics,
+        r.final_theta,
+        truth.theta()
+    );
+    assert!(r.metrics.max_abs_x1 < 0.5);
+    assert!(r.physical);
+    assert!(r.metrics.rms_error < 0.01, "rms {}", r.metrics.rms_error);
+    // Without a disturbance-free excitation the estimates stay biased, but they move from the
+    // initial model towards the truth.
+    let initial = params.model.theta();
+    let truth = truth.theta();
+    assert!((r.final_theta[2] - truth[2]).abs() < (initial[2] - truth[2]).abs());
+}
+
+#[test]
+fn paper_rls_drifts_towards_the_degenerate_estimate_under_a_disturbance() {
+    // ERRATA B.7: with all three parameters adapted, theta1 = m/(mc+m) moves away from its true
+    // value 1/11 towards 4/3 when a disturbance is present. This pins the documented reason for
+    // the robust mode.
+    let mut params = ControllerParams::default();
+    params.rls.mode = RlsMode::Paper;
+    let r = run(
+        params,
+        ModelParams::default(),
+        0.2,
+        ReferenceSignal::Sine {
+            amplitude: std::f64::consts::PI / 30.0,
+            omega: 1.0,
+        },
+        |t| 0.5 * (2.0 * t).sin(),
+        20.0,
+    );
+    println!("{:?} theta {:?}", r.metrics, r.final_theta);
+    let truth = ModelParams::default().theta();
+    let th = r.final_theta;
+    // m/(mc+m) > 1 is non-physical; 1/l and 1/(l (mc+m)) collapse towards 0.
+    assert!(th[0] > 1.0, "{th:?}");
+    assert!(th[1] < 0.2 * truth[1] && th[2] < 0.2 * truth[2], "{th:?}");
+    assert!(!r.physical);
+}
