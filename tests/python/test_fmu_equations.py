@@ -128,3 +128,27 @@ def test_simulate_fmu_with_an_input_signal_gives_the_equations_outputs(fmu_path)
     assert np.allclose(result["phi"], 0.0, atol=1e-12)
     assert np.allclose(result["u"], t["u_qp"], rtol=1e-12)
     assert np.allclose(result["u_qp"], t["u_qp"], rtol=1e-12)
+
+
+def test_u_does_not_depend_on_x2_dot_but_the_measured_estimator_uses_it(make_slave, vr):
+    def run(source, x2_dot):
+        s = make_slave().slave
+        s.setupExperiment(startTime=0.0)
+        s.enterInitializationMode()
+        s.setInteger([vr["acceleration_source"]], [source])
+        s.setReal([vr["x1"], vr["m_c"]], [0.2, 1.5])
+        s.exitInitializationMode()
+        outs = []
+        for k in range(3):
+            s.setReal([vr["x1"], vr["x2"], vr["x2_dot"]], [0.2 - 0.01 * k, -0.1 * k, x2_dot])
+            outs.append(s.getReal([vr["u"], vr["theta3_hat"]]))
+            s.doStep(k * 1e-3, 1e-3)
+        return outs
+
+    # Finite differences: x2_dot is ignored entirely.
+    assert run(0, 0.0) == run(0, 123.0)
+    # Measured: the estimate after the second step follows x2_dot, but u at the same point
+    # (computed before that update) does not.
+    a, b = run(1, 0.0), run(1, 123.0)
+    assert a[1][0] == b[1][0]
+    assert a[2][1] != b[2][1]
