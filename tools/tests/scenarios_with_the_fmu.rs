@@ -148,3 +148,12 @@ fn every_shipped_scenario_parses() {
         Scenario::load(&f).unwrap();
     }
 }
+
+#[test]
+fn the_readme_scenario_example_parses() {
+    let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
+    let start = readme.find("```toml\n").expect("a TOML example") + "```toml\n".len();
+    let end = start + readme[start..].find("```").unwrap();
+    let scenario = Scenario::parse(&readme[start..end]).unwrap();
+    assert_eq!(scenario.steps(), 5000);
+}
