@@ -56,6 +56,35 @@ fn run(
     }
 }
 
+/// The slow tracking reference (pi/30) sin t.
+const SLOW_SINE: ReferenceSignal = ReferenceSignal::Sine {
+    amplitude: std::f64::consts::PI / 30.0,
+    omega: 1.0,
+};
+
+/// The adaptation case: an initial model whose m_c, m, l are 1.5 times the plant's, tracking the
+/// slow sine from 0.2 rad under d = 0.1 sin 2t for 20 s.
+fn adaptation_run(mut params: ControllerParams) -> Run {
+    params.model.m_c *= 1.5;
+    params.model.m *= 1.5;
+    params.model.l *= 1.5;
+    let r = run(
+        params,
+        ModelParams::default(),
+        0.2,
+        SLOW_SINE,
+        |t| 0.1 * (2.0 * t).sin(),
+        20.0,
+    );
+    println!(
+        "{:?} theta {:?} true {:?}",
+        r.metrics,
+        r.final_theta,
+        ModelParams::default().theta()
+    );
+    r
+}
+
 fn regulation_params(bound: f64) -> ControllerParams {
     let mut p = ControllerParams {
         u_min: -bound,
@@ -100,15 +129,11 @@ fn regulation_settles_within_two_seconds_without_overshoot_inside_the_force_boun
 
 #[test]
 fn tracking_a_slow_sine_with_a_tight_bound_has_sub_milliradian_rms_error() {
-    let amplitude = std::f64::consts::PI / 30.0;
     let r = run(
         regulation_params(4.0),
         ModelParams::default(),
         0.0,
-        ReferenceSignal::Sine {
-            amplitude,
-            omega: 1.0,
-        },
+        SLOW_SINE,
         |_| 0.0,
         15.0,
     );
@@ -119,29 +144,9 @@ fn tracking_a_slow_sine_with_a_tight_bound_has_sub_milliradian_rms_error() {
 
 #[test]
 fn robust_rls_adapts_a_model_fifty_percent_too_large_under_a_sine_disturbance() {
-    let truth = ModelParams::default();
     let mut params = ControllerParams::default();
-    params.model.m_c *= 1.5;
-    params.model.m *= 1.5;
-    params.model.l *= 1.5;
     params.rls.mode = RlsMode::Robust;
-    let r = run(
-        params,
-        truth,
-        0.2,
-        ReferenceSignal::Sine {
-            amplitude: std::f64::consts::PI / 30.0,
-            omega: 1.0,
-        },
-        |t| 0.1 * (2.0 * t).sin(),
-        20.0,
-    );
-    println!(
-        "{:?} theta {:?} true {:?}",
-        r.metrics,
-        r.final_theta,
-        truth.theta()
-    );
+    let r = adaptation_run(params);
     assert!(r.metrics.max_abs_x1 < 0.5, "fell: {}", r.metrics.max_abs_x1);
     assert!(r.physical, "estimates left the physical set");
     assert!(r.metrics.rms_error < 0.01, "rms {}", r.metrics.rms_error);
@@ -150,36 +155,20 @@ fn robust_rls_adapts_a_model_fifty_percent_too_large_under_a_sine_disturbance() 
 
 #[test]
 fn robust_rls_with_the_measured_acceleration_adapts_too() {
-    let truth = ModelParams::default();
     let mut params = ControllerParams::default();
-    params.model.m_c *= 1.5;
-    params.model.m *= 1.5;
-    params.model.l *= 1.5;
     params.acceleration_source = prnn_abc::AccelerationSource::Measured;
-    let r = run(
-        params,
-        truth,
-        0.2,
-        ReferenceSignal::Sine {
-            amplitude: std::f64::consts::PI / 30.0,
-            omega: 1.0,
-        },
-        |t| 0.1 * (2.0 * t).sin(),
-        20.0,
-    );
-    println!(
-        "{:?} theta {:?} true {:?}",
-        r.metrics,
-        r.final_theta,
-        truth.theta()
-    );
+    let r = adaptation_run(params);
     assert!(r.metrics.max_abs_x1 < 0.5);
     assert!(r.physical);
     assert!(r.metrics.rms_error < 0.01, "rms {}", r.metrics.rms_error);
     // Without a disturbance-free excitation the estimates stay biased, but they move from the
     // initial model towards the truth.
-    let initial = params.model.theta();
-    let truth = truth.theta();
+    let mut initial_model = ModelParams::default();
+    initial_model.m_c *= 1.5;
+    initial_model.m *= 1.5;
+    initial_model.l *= 1.5;
+    let initial = initial_model.theta();
+    let truth = ModelParams::default().theta();
     assert!((r.final_theta[2] - truth[2]).abs() < (initial[2] - truth[2]).abs());
 }
 
@@ -194,10 +183,7 @@ fn paper_rls_drifts_towards_the_degenerate_estimate_under_a_disturbance() {
         params,
         ModelParams::default(),
         0.2,
-        ReferenceSignal::Sine {
-            amplitude: std::f64::consts::PI / 30.0,
-            omega: 1.0,
-        },
+        SLOW_SINE,
         |t| 0.5 * (2.0 * t).sin(),
         20.0,
     );

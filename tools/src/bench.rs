@@ -46,6 +46,13 @@ fn inputs_at(k: u64) -> Inputs {
     }
 }
 
+/// The five Real inputs (x1, x2, x1d, x1d_dot, x1d_ddot) of period `k`.
+fn input_values(k: u64) -> [f64; 5] {
+    let i = inputs_at(k);
+    let r = i.reference;
+    [i.x1, i.x2, r.x1d, r.x1d_dot, r.x1d_ddot]
+}
+
 /// Runs the benchmarks and prints a table; `fmu` is the packaged FMU for the dlopen figure.
 pub fn run(fmu: &Path) -> Result<()> {
     let n = 200_000;
@@ -91,14 +98,7 @@ pub fn run(fmu: &Path) -> Result<()> {
         let mut u = 0.0;
         let mut k0 = 0u64;
         let ns = median_ns(repeats, n, |_| {
-            let i = inputs_at(k0);
-            let x = [
-                i.x1,
-                i.x2,
-                i.reference.x1d,
-                i.reference.x1d_dot,
-                i.reference.x1d_ddot,
-            ];
+            let x = input_values(k0);
             fmi2SetReal::<M>(comp, in_vrs.as_ptr(), 5, x.as_ptr());
             fmi2GetReal::<M>(comp, [10u32].as_ptr(), 1, &mut u);
             fmi2DoStep::<M>(comp, k0 as f64 * 1e-3, 1e-3, 1);
@@ -118,14 +118,7 @@ pub fn run(fmu: &Path) -> Result<()> {
     let mut k0 = 0u64;
     let mut failed = false;
     let dl_ns = median_ns(repeats, n, |_| {
-        let i = inputs_at(k0);
-        let x = [
-            i.x1,
-            i.x2,
-            i.reference.x1d,
-            i.reference.x1d_dot,
-            i.reference.x1d_ddot,
-        ];
+        let x = input_values(k0);
         failed |= inst.set_real(&in_vrs, &x).is_err();
         failed |= inst.get_real(&[10], &mut u).is_err();
         failed |= inst.do_step(k0 as f64 * 1e-3, 1e-3).is_err();
