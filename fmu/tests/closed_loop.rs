@@ -155,9 +155,10 @@ fn robust_rls_adapts_a_model_fifty_percent_too_large_under_a_sine_disturbance() 
 
 #[test]
 fn robust_rls_with_the_measured_acceleration_adapts_too() {
-    let mut params = ControllerParams::default();
-    params.acceleration_source = prnn_abc::AccelerationSource::Measured;
-    let r = adaptation_run(params);
+    let r = adaptation_run(ControllerParams {
+        acceleration_source: prnn_abc::AccelerationSource::Measured,
+        ..ControllerParams::default()
+    });
     assert!(r.metrics.max_abs_x1 < 0.5);
     assert!(r.physical);
     assert!(r.metrics.rms_error < 0.01, "rms {}", r.metrics.rms_error);
