@@ -40,5 +40,9 @@ if ! (cd fuzz && RUSTC_BOOTSTRAP=1 cargo fuzz run -O fmi2_calls -- \
 fi
 grep -E "^(Done|stat::number_of_executed_units)" target/fuzz-smoke.log
 
+step "the demo into target/demo-check (checked by tests/python/test_demo.py)"
+target/release/xtask demo --out target/demo-check > target/demo-check.log
+tail -1 target/demo-check.log
+
 step "pytest (fmpy, FMU Manipulation Toolbox, lxml, pythonfmu)"
 .venv/bin/python -m pytest -q tests/python
