@@ -24,11 +24,12 @@ pub struct LogMessage {
     pub message: String,
 }
 
-/// Where an instance's messages go: kept for error reports, and echoed to stderr when asked.
+/// Where an instance's messages go: kept for error reports and passed on to stderr: warnings and
+/// errors always, every message when `echo` is set.
 #[derive(Debug, Default)]
 pub struct LogSink {
     messages: Mutex<Vec<LogMessage>>,
-    /// Print every message to stderr as it arrives.
+    /// Print every message to stderr as it arrives, not only warnings and errors.
     pub echo: bool,
 }
 
@@ -73,7 +74,7 @@ pub unsafe extern "C" fn prnn_master_log_sink(
         category: text(category),
         message: text(message),
     };
-    if sink.echo {
+    if sink.echo || status >= FMI2_WARNING {
         eprintln!(
             "[{}] {} {}: {}",
             msg.instance,
@@ -296,7 +297,8 @@ impl Fmu {
             .filter(move |v| v.causality == causality)
     }
 
-    /// A new instance called `name`; messages are echoed to stderr if `echo`.
+    /// A new instance called `name`; its warnings and errors are passed on to stderr, and every
+    /// other message too if `echo`.
     pub fn instantiate(&self, name: &str, echo: bool) -> Result<Instance<'_>> {
         let sink = Box::new(LogSink {
             messages: Mutex::new(Vec::new()),

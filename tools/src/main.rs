@@ -49,7 +49,7 @@ enum Command {
         /// Output folder.
         #[arg(long, default_value = "out/run")]
         out: PathBuf,
-        /// Echo the FMU's log messages.
+        /// Pass on every log message of the FMU (warnings and errors are always passed on).
         #[arg(long)]
         log: bool,
     },
