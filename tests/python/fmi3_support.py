@@ -99,6 +99,11 @@ def declare(lib):
         "fmi3EnterInitializationMode": (fmi3Status, [fmi3Instance, fmi3Boolean, fmi3Float64,
                                                      fmi3Float64, fmi3Boolean, fmi3Float64]),
         "fmi3ExitInitializationMode": (fmi3Status, [fmi3Instance]),
+        "fmi3Terminate": (fmi3Status, [fmi3Instance]),
+        "fmi3Reset": (fmi3Status, [fmi3Instance]),
+        "fmi3SetDebugLogging": (fmi3Status, [fmi3Instance, fmi3Boolean, ctypes.c_size_t,
+                                             p(fmi3String)]),
+        "fmi3FreeFMUState": (fmi3Status, [fmi3Instance, p(fmi3FMUState)]),
     }
     for name, (restype, argtypes) in protos.items():
         f = getattr(lib, name)
@@ -110,11 +115,11 @@ def declare(lib):
 _libraries = {}
 
 
-def library(unzipdir):
-    """The binary, loaded once more under its own ctypes handle with typed prototypes, so that
-    fmpy's function objects keep fmpy's prototypes (and the library stays loaded while fmpy frees
-    its handles)."""
-    path = os.path.join(unzipdir, LIBRARY)
+def library(unzipdir, identifier="PrnnAbc"):
+    """The binary of model `identifier`, loaded once more under its own ctypes handle with typed
+    prototypes, so that fmpy's function objects keep fmpy's prototypes (and the library stays
+    loaded while fmpy frees its handles)."""
+    path = os.path.join(unzipdir, "binaries", "x86_64-linux", f"{identifier}.so")
     if path not in _libraries:
         _libraries[path] = declare(ctypes.CDLL(path))
     return _libraries[path]
@@ -145,7 +150,7 @@ class Logged3:
             modelIdentifier=md.coSimulation.modelIdentifier,
             instanceName=name,
         )
-        self.lib = library(unzipdir)
+        self.lib = library(unzipdir, md.coSimulation.modelIdentifier)
         self.slave.instantiate(loggingOn=logging_on, logMessage=log_message, **instantiate_args)
         # The C callback fmpy made; kept for direct calls of the instantiate functions.
         self.callback = self.slave.logMessage

@@ -44,14 +44,16 @@ def test_the_independent_variable_exists_and_reads_the_fmus_time(make_slave3, md
 
 
 @pytest.mark.parametrize("call, name", [
-    (lambda s, vr: s.getFloat64([vr["u"]]), "fmi3GetFloat64"),
-    (lambda s, vr: s.getInt64([vr["rls_mode"]]), "fmi3GetInt64"),
+    (lambda s, vr: s.setFloat64([vr["x1"]], [0.1]), "fmi3SetFloat64"),
+    (lambda s, vr: s.setInt64([vr["rls_mode"]], [0]), "fmi3SetInt64"),
 ])
 def test_an_illegal_call_names_the_function_that_was_called(make_slave3, vr3, call, name):
     logged = make_slave3()
+    initialize3(logged.slave)
+    logged.slave.terminate()
     with pytest.raises(FMICallException):
         call(logged.slave, vr3)
-    assert f"Illegal call sequence: {name} is not allowed in state Instantiated" in \
+    assert f"Illegal call sequence: {name} is not allowed in state Terminated" in \
         logged.errors()[-1]
 
 

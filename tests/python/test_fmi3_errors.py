@@ -74,16 +74,16 @@ def test_do_step_before_initialization_is_an_illegal_call(make_slave3):
     assert msg
 
 
-@pytest.mark.parametrize("case", ["get_in_instantiated", "exit_in_instantiated",
+@pytest.mark.parametrize("case", ["step_in_instantiated", "exit_in_instantiated",
                                   "enter_twice", "terminate_in_init", "step_after_terminate",
                                   "set_after_terminate", "enter_after_exit"])
 def test_calls_the_fmi3_state_machine_forbids(make_slave3, vr3, case):
     logged = make_slave3()
     s = logged.slave
-    if case == "get_in_instantiated":
-        # FMI 3.0 (4.2.4): fmi3Get{VariableType} is not allowed in Instantiated.
-        expect_error(logged, lambda: s.getFloat64([vr3["u"]]), "Illegal call sequence",
-                     "fmi3Get", "Instantiated")
+    if case == "step_in_instantiated":
+        # FMI 3.0 (4.2.1): fmi3DoStep only in Step Mode.
+        expect_error(logged, lambda: s.doStep(0.0, 1e-3), "Illegal call sequence",
+                     "fmi3DoStep", "Instantiated")
     elif case == "exit_in_instantiated":
         expect_error(logged, s.exitInitializationMode, "Illegal call sequence",
                      "fmi3ExitInitializationMode", "Instantiated")
@@ -592,6 +592,11 @@ def test_messages_are_plain_text_not_printf_formats(make_slave3, vr3):
 def test_bad_experiment_dependency_and_state_arguments(make_slave3, md3, vr3):
     logged = make_slave3()
     lib, c = logged.lib, logged.c
+    # Before initialization u has its initial dependencies: every input and parameter.
+    n_u = c_size()
+    assert lib.fmi3GetNumberOfVariableDependencies(c, vr3["u"], ctypes.byref(n_u)) == OK
+    n_u = n_u.value
+    assert n_u == sum(v.causality in ("input", "parameter") for v in md3.modelVariables)
     cases = [
         (lambda: lib.fmi3EnterInitializationMode(c, False, 0.0, 1.0, True, 0.5), "stopTime"),
         (lambda: lib.fmi3EnterInitializationMode(c, False, 0.0, math.nan, False, 0.0),
@@ -601,15 +606,13 @@ def test_bad_experiment_dependency_and_state_arguments(make_slave3, md3, vr3):
          "9999"),
         (lambda: lib.fmi3GetVariableDependencies(c, vr3["u"], None, None, None, None, 2),
          "nDependencies = 2"),
-        (lambda: lib.fmi3GetVariableDependencies(c, vr3["u"], None, None, None, None, 5),
-         "is NULL but the count is 5"),
+        (lambda: lib.fmi3GetVariableDependencies(c, vr3["u"], None, None, None, None, n_u),
+         f"is NULL but the count is {n_u}"),
         (lambda: lib.fmi3GetFMUState(c, None), "NULL"),
         (lambda: lib.fmi3SetFMUState(c, None), "NULL"),
     ]
     for call, word in cases:
         expect_status(logged, call, word)
-    # An output without dependencies answers with zero arrays.
-    assert lib.fmi3GetVariableDependencies(c, vr3["phi"], None, None, None, None, 0) == OK
     n = len(logged.messages)
     assert lib.fmi3InstantiateCoSimulation(None, md3.guid.encode(), None, False, False, False,
                                            False, None, 0, None, logged.callback,

@@ -66,7 +66,8 @@ def test_archive_layout_is_what_importers_load(fmu_path, md):
     assert cs.canHandleVariableCommunicationStepSize
     assert cs.canGetAndSetFMUstate and cs.canSerializeFMUstate
     de = md.defaultExperiment
-    assert (float(de.startTime), float(de.stopTime), float(de.stepSize)) == (0.0, 10.0, 0.001)
+    # 1 s at 1 ms: at most 1000 steps, so fmpy's default output interval is the step.
+    assert (float(de.startTime), float(de.stopTime), float(de.stepSize)) == (0.0, 1.0, 0.001)
     for v in md.modelVariables:
         assert v.description, v.name
 

@@ -168,3 +168,141 @@ def test_master_refuses_an_fmu_it_cannot_run_in_one_line(tmp_path, description, 
     for w in words:
         assert w in message, message
     assert "UnknownField" not in message and "XmlParse" not in message
+
+
+FEEDTHROUGH = textwrap.dedent('''
+    from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
+
+    IN, OUT = Fmi2Causality.input, Fmi2Causality.output
+    DISCRETE = Fmi2Variability.discrete
+
+
+    class Feedthrough(Fmi2Slave):
+        author = "prnn-abc tests"
+        description = ("Every output equals its input at every instant (direct feedthrough of a "
+                       "continuous Real, a discrete Real, an Integer and a Boolean), like the "
+                       "Modelica Reference FMUs' Feedthrough")
+
+        def __init__(self, **kwargs):
+            super().__init__(**kwargs)
+            self.c_in, self.d_in, self.i_in, self.b_in = 0.0, 0.0, 0, False
+            self.register_variable(Real("c_in", causality=IN))
+            self.register_variable(Real("d_in", causality=IN, variability=DISCRETE))
+            self.register_variable(Integer("i_in", causality=IN, variability=DISCRETE))
+            self.register_variable(Boolean("b_in", causality=IN, variability=DISCRETE))
+            self.register_variable(Real("c_out", causality=OUT, getter=lambda: self.c_in))
+            self.register_variable(Real("d_out", causality=OUT, variability=DISCRETE,
+                                        getter=lambda: self.d_in))
+            self.register_variable(Integer("i_out", causality=OUT, variability=DISCRETE,
+                                           getter=lambda: self.i_in))
+            self.register_variable(Boolean("b_out", causality=OUT, variability=DISCRETE,
+                                           getter=lambda: self.b_in))
+
+        def do_step(self, current_time, step_size):
+            return True
+''')
+
+# Rows (time: continuous, discrete, integer, boolean), the discrete ones stepping at 1 s and 2 s.
+FEED_ROWS = [(0.0, 0.0, 0.0, 0, 0), (1.0, 2.0, 3.0, 3, 1), (2.0, -1.0, 5.0, 5, 0)]
+FEED_OUT = ["c_out", "d_out", "i_out", "b_out"]
+
+
+@pytest.fixture(scope="module")
+def feedthrough_fmu(tmp_path_factory):
+    d = tmp_path_factory.mktemp("feedthrough")
+    (d / "Feedthrough.py").write_text(FEEDTHROUGH)
+    exe = pathlib.Path(sys.executable).parent / "pythonfmu"
+    subprocess.run([str(exe), "build", "-f", str(d / "Feedthrough.py"), "-d", str(d)], check=True,
+                   capture_output=True)
+    return d / "Feedthrough.fmu"
+
+
+def master_open_loop(fmu, rows_csv, tmp_path, *flags, env=None):
+    out = tmp_path / "master.csv"
+    subprocess.run([str(XTASK), "open-loop", str(fmu), "--input", str(rows_csv), "--output",
+                    str(out), *flags], check=True, env=env, capture_output=True)
+    with open(out) as f:
+        header = [c.strip('"') for c in f.readline().strip().split(",")]
+    return header, np.loadtxt(out, delimiter=",", skiprows=1, ndmin=2)
+
+
+def fmpy_in_subprocess(fmu, rows, names, outputs, h, stop):
+    """fmpy's simulate_fmu of a pythonfmu FMU, in a process with libpython preloaded."""
+    dtype = [("time", "f8")] + [(n, "f8" if k < 2 else ("i4" if k == 2 else "?"))
+                                for k, n in enumerate(names)]
+    code = (
+        "import numpy as np, sys\n"
+        "from fmpy import simulate_fmu\n"
+        f"s = np.array({rows!r}, dtype={dtype!r})\n"
+        f"r = simulate_fmu({str(fmu)!r}, stop_time={stop}, step_size={h}, output_interval={h},"
+        f" input=s, output={outputs!r})\n"
+        "np.savetxt(sys.stdout, np.column_stack([r[n].astype(float) for n in r.dtype.names]),"
+        " delimiter=',', fmt='%.17g')\n"
+    )
+    run = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True,
+                         env=embedded_python_env())
+    return np.loadtxt(run.stdout.splitlines(), delimiter=",", ndmin=2)
+
+
+def test_open_loop_records_direct_feedthrough_as_fmpy_does(feedthrough_fmu, tmp_path):
+    """fmpy's order: the inputs of t are set, the step is taken, the outputs are recorded at
+    t + h, where a feedthrough output still shows the input of t. The master's default order
+    gives the same rows to the bit, for a continuous, a discrete Real, an Integer and a Boolean."""
+    names = ["c_in", "d_in", "i_in", "b_in"]
+    csv_path = tmp_path / "in.csv"
+    csv_path.write_text("time," + ",".join(names) + "\n"
+                        + "".join(",".join(map(str, r)) + "\n" for r in FEED_ROWS))
+    h, stop = 0.1, 2.0
+    header, ours = master_open_loop(feedthrough_fmu, csv_path, tmp_path, "--step-size", str(h),
+                                    "--stop-time", str(stop), env=embedded_python_env())
+    assert header == ["time"] + FEED_OUT
+    theirs = fmpy_in_subprocess(feedthrough_fmu, FEED_ROWS, names, FEED_OUT, h, stop)
+    assert theirs.shape == ours.shape == (21, 5)
+    assert np.array_equal(theirs, ours), np.abs(theirs - ours).max(axis=0)
+    # Independently of both importers: row n + 1 shows the inputs of t_n (row 0 those of t_0),
+    # continuous ones interpolated, discrete ones held from the row at or before t_n.
+    t = np.arange(21) * h
+    applied = np.concatenate([[0.0], t[:-1]])
+    assert np.allclose(ours[:, 0], t, rtol=0, atol=1e-12)
+    assert np.allclose(ours[:, 1], np.interp(applied, [0, 1, 2], [0, 2, -1]), rtol=0, atol=1e-12)
+    held = lambda col: np.array([[r[col] for r in FEED_ROWS if r[0] <= a + 1e-9][-1]
+                                 for a in applied])
+    for j, col in enumerate([2, 3, 4]):
+        assert np.array_equal(ours[:, 2 + j], held(col)), FEED_OUT[1 + j]
+    # At t = 1.0 the discrete outputs still show 0; they switch to 3 in the row of 1.1.
+    k = 10
+    assert ours[k, 2] == 0.0 and ours[k + 1, 2] == 3.0
+
+
+def test_sampled_recording_pairs_each_row_with_the_inputs_of_its_own_time(feedthrough_fmu,
+                                                                          tmp_path):
+    names = ["c_in", "d_in", "i_in", "b_in"]
+    csv_path = tmp_path / "in.csv"
+    csv_path.write_text("time," + ",".join(names) + "\n"
+                        + "".join(",".join(map(str, r)) + "\n" for r in FEED_ROWS))
+    _, ours = master_open_loop(feedthrough_fmu, csv_path, tmp_path, "--step-size", "0.1",
+                               "--stop-time", "2", "--recording", "sampled",
+                               env=embedded_python_env())
+    t = ours[:, 0]
+    assert len(t) == 21
+    assert np.allclose(ours[:, 1], np.interp(t, [0, 1, 2], [0, 2, -1]), rtol=0, atol=1e-12)
+    assert ours[10, 2] == 3.0 and ours[9, 2] == 0.0 and ours[20, 2] == 5.0
+
+
+@pytest.mark.parametrize("version", ["fmi2", "fmi3"])
+def test_open_loop_of_the_controller_agrees_with_fmpy_in_both_versions(version, tmp_path):
+    """PrnnAbc feeds its continuous inputs through to u: the master's open loop of its
+    FMI-LS-REF input equals fmpy's run of the same file, every output to the bit."""
+    import zipfile
+    from fmpy import simulate_fmu
+    from fmpy.util import read_csv
+    fmu = ROOT / "target" / "fmu" / ("PrnnAbc.fmu" if version == "fmi2" else "fmi3/PrnnAbc.fmu")
+    with zipfile.ZipFile(fmu) as z:
+        inp = z.extract("extra/org.fmi-standard.fmi-ls-ref/PrnnAbc_in.csv", tmp_path)
+    header, ours = master_open_loop(fmu, inp, tmp_path, "--step-size", "0.001",
+                                    "--stop-time", "1")
+    theirs = simulate_fmu(str(fmu), input=read_csv(inp), output=header[1:], step_size=1e-3,
+                          output_interval=1e-3, stop_time=1.0)
+    assert len(theirs) == len(ours) == 1001
+    for j, name in enumerate(header):
+        assert np.array_equal(np.asarray(theirs[name], float), ours[:, j]), name

@@ -29,6 +29,21 @@ MODELS = ["PrnnAbc", "CartPole", "CartPoleRapier"]
 PLANTS = ["CartPole", "CartPoleRapier"]
 LS = "extra/org.fmi-standard.fmi-ls-ref"
 H, STOP = 1e-3, 10.0
+# The FMUs' default experiment (the FMI-LS-REF reference results): 1 s at 1 ms.
+REF_STOP = 1.0
+
+
+def max_rel_diff(res, reference):
+    """The largest difference of any output column from the reference, relative to the column's
+    largest magnitude; inf when the time columns differ."""
+    if len(res) != len(reference) or not np.array_equal(res["time"], reference["time"]):
+        return float("inf")
+    worst = 0.0
+    for name in reference.dtype.names[1:]:
+        a, b = np.asarray(res[name], float), np.asarray(reference[name], float)
+        scale = max(np.max(np.abs(b)), 1e-300)
+        worst = max(worst, float(np.max(np.abs(a - b))) / scale)
+    return worst
 
 
 def fmu(model, version):
@@ -48,7 +63,6 @@ def row(importer, version, fmi, run, ok, quirks=""):
 def fmpy_rows():
     import fmpy
     from fmpy import simulate_fmu
-    from fmpy.cross_check import validate_result
     from fmpy.util import read_csv
     out = []
     v = fmpy.__version__
@@ -58,11 +72,12 @@ def fmpy_rows():
             with tempfile.TemporaryDirectory() as tmp:
                 inp, ref = refs(fmu(m, fmi), tmp)
                 reference = read_csv(ref)
-                res = simulate_fmu(str(fmu(m, fmi)), input=read_csv(inp), step_size=H,
-                                   output_interval=H, output=list(reference.dtype.names[1:]))
-                problem = validate_result(res, reference, t_start=0.0, t_stop=STOP)
-            out.append(row("fmpy", v, fmi, f"open loop {m} (FMI-LS-REF input, cross-check vs result)",
-                           problem is None, problem or "output interval must be passed (default: stop/500)"))
+                # fmpy's defaults: the default experiment and its step, nothing passed.
+                res = simulate_fmu(str(fmu(m, fmi)), input=read_csv(inp),
+                                   output=list(reference.dtype.names[1:]))
+                d = max_rel_diff(res, reference)
+            out.append(row("fmpy", v, fmi, f"open loop {m} (FMI-LS-REF input, vs result to 1e-12)",
+                           d <= 1e-12, f"max rel. difference {d:.1e}"))
         # Closed loop: regulation from 0.2 rad with each plant, fmpy's low-level slaves.
         for p in PLANTS:
             x1 = closed_loop_fmpy(fmi, p)
@@ -252,7 +267,8 @@ def fmi_sim_rows():
                     out.append(row("fmi-sim (crates.io)", v, fmi, f"open loop {m}", False,
                                    (r.stdout + r.stderr).strip()[-120:]))
                     continue
-                problem = validate_result(read_csv(res_path), read_csv(ref), t_start=0.0, t_stop=STOP)
+                problem = validate_result(read_csv(res_path), read_csv(ref), t_start=0.0,
+                                          t_stop=REF_STOP)
                 out.append(row("fmi-sim (crates.io)", v, fmi, f"open loop {m} (FMI-LS-REF input)",
                                problem is None, problem or ""))
     return out

@@ -1,8 +1,10 @@
 #!/usr/bin/env bash
-# The main job on a fresh machine: installs the Debian packages it needs, then builds and packages
-# the FMU and runs every scenario with both plants (`cargo xtask demo`), writing out/demo/.
+# The main job on a fresh machine: installs the Debian packages and the packaging tools (Zig and
+# cargo-zigbuild, into .venv) it needs, then builds and packages the FMUs and runs every scenario
+# with both plants (`cargo xtask demo`), writing out/demo/.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 source tools/scripts/setup.sh
 setup_apt
+setup_build
 exec cargo xtask demo "$@"

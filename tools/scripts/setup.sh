@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # Installs what the workspace needs on a fresh Debian machine that has the Rust toolchain:
-# `setup_apt` the Debian packages of the -sys crates and tools, `setup_python` the venv .venv with
-# the pinned test packages. Sourced by demo.sh and test.sh; each step only installs what is
-# missing.
+# `setup_apt` the Debian packages of the -sys crates and tools, `setup_build` the venv .venv with
+# the pinned packaging tools (Zig, cargo-zigbuild: tools/requirements-build.txt), `setup_python`
+# the same venv with the pinned test packages (tests/requirements.txt, which includes the build
+# ones). Sourced by demo.sh and test.sh; each step only installs what is missing.
 set -euo pipefail
 
 SECONDS=0
@@ -24,10 +25,19 @@ setup_apt() {
     fi
 }
 
-setup_python() {
+make_venv() {
     if [ ! -x .venv/bin/python ]; then
         step "python venv .venv"
         python3 -m venv .venv
     fi
+}
+
+setup_build() {
+    make_venv
+    .venv/bin/python -m pip install -q --disable-pip-version-check -r tools/requirements-build.txt
+}
+
+setup_python() {
+    make_venv
     .venv/bin/python -m pip install -q --disable-pip-version-check -r tests/requirements.txt
 }

@@ -4,8 +4,17 @@
 use crate::scenario::{PlantKind, Scenario};
 use crate::{demo, fmi_import, open_loop, output, package, run, sweep};
 use anyhow::{bail, Context, Result};
-use clap::Subcommand;
+use clap::{Subcommand, ValueEnum};
 use std::path::PathBuf;
+
+/// `open-loop --recording`: the order of set, get and step ([`open_loop::Recording`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum RecordingArg {
+    /// As fmpy and fmusim: set the inputs of t, step, record at t + h.
+    Importer,
+    /// Set the inputs of t, record at t, step.
+    Sampled,
+}
 
 /// The user commands.
 #[derive(Subcommand)]
@@ -74,8 +83,9 @@ pub enum UserCommand {
         #[arg(long)]
         no_initial_exchange: bool,
     },
-    /// Runs any FMI 2.0 Co-Simulation FMU in open loop with inputs from a CSV file (time column
-    /// then one column per input, linearly interpolated) and writes its outputs as CSV.
+    /// Runs any FMI 2.0 or 3.0 Co-Simulation FMU in open loop with inputs from a CSV file (time
+    /// column then one column per input: continuous Reals interpolated linearly, discrete
+    /// inputs held) and writes its outputs as CSV, in the order of calls of fmpy and fmusim.
     OpenLoop {
         /// The FMU.
         fmu: PathBuf,
@@ -94,6 +104,12 @@ pub enum UserCommand {
         /// A start value, e.g. --start k=2 (repeatable).
         #[arg(long = "start", value_name = "NAME=VALUE")]
         starts: Vec<String>,
+        /// The order at each communication point t: `importer` (as fmpy and fmusim: set the
+        /// inputs of t, step, record the outputs at t + h, which still see the inputs of t) or
+        /// `sampled` (set the inputs of t, record the outputs at t, step: each row pairs outputs
+        /// with the inputs of its own time).
+        #[arg(long, value_enum, default_value_t = RecordingArg::Importer)]
+        recording: RecordingArg,
     },
     /// Runs a sweep file (grid or seeded sample of closed-loop runs) in parallel and writes
     /// DIR/runs.csv and DIR/summary.json. Without --shard, a Slurm job array
@@ -288,6 +304,7 @@ pub fn execute(command: UserCommand) -> Result<()> {
             stop_time,
             step_size,
             starts,
+            recording,
         } => {
             let fmu = fmi_import::Fmu::load(&fmu)?;
             let (columns, rows) = output::read_csv(&input)?;
@@ -296,8 +313,22 @@ pub fn execute(command: UserCommand) -> Result<()> {
                 Some(s) => s,
                 None => rows.last().map(|r| r[0]).context("empty input")?,
             };
-            let (columns, rows) =
-                open_loop::run(&fmu, &table, stop, step_size, &parse_starts(&starts)?)?;
+            let recording = match recording {
+                RecordingArg::Importer => open_loop::Recording::Importer,
+                RecordingArg::Sampled => open_loop::Recording::Sampled,
+            };
+            let (columns, rows) = open_loop::run(
+                &fmu,
+                &table,
+                stop,
+                step_size,
+                &parse_starts(&starts)?,
+                recording,
+            )?;
+            if let Some(dir) = out_csv.parent().filter(|d| !d.as_os_str().is_empty()) {
+                std::fs::create_dir_all(dir)
+                    .with_context(|| format!("creating {}", dir.display()))?;
+            }
             output::write_csv(&out_csv, &columns, &rows)?;
             println!("wrote {} ({} rows)", out_csv.display(), rows.len());
             Ok(())

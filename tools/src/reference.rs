@@ -4,12 +4,12 @@
 //!
 //! The inputs are recorded from a closed loop so that they move: the controller PrnnAbc at its
 //! default parameters (10 N bound, disturbance RLS) regulates the analytic cart-pole from
-//! x1 = 0.2 rad for the default experiment (10 s at 1 ms). The controller's input file holds the
+//! x1 = 0.2 rad for the default experiment (1 s at 1 ms). The controller's input file holds the
 //! plant's `x1` (rad), `x2` (rad/s) and `x2_dot` (rad/s^2) of that loop; the plants' input file
 //! holds its force `u` (N). Each result is the FMU's own default experiment (default start
-//! values, 0 to 10 s at 1 ms) driven by its input file, run by the master's open-loop importer
-//! (`open_loop::run`, which sets inputs as fmpy does: linearly interpolated at each
-//! communication point).
+//! values, 0 to 1 s at 1 ms) driven by its input file, run by the master's open-loop importer in
+//! the order of fmpy and fmusim ([`open_loop::Recording::Importer`]: the inputs of `t_n` set,
+//! the step taken, the row of `t_(n+1)` read), so that both reproduce it to the bit.
 
 use crate::fmi_import::Fmu;
 use crate::open_loop::{self, InputTable};
@@ -21,7 +21,7 @@ use prnn_abc::plant::{AnalyticPlant, Plant};
 pub const LS_REF_DIR: &str = "extra/org.fmi-standard.fmi-ls-ref";
 
 /// Stop time of the default experiment of every FMU, in s.
-pub const STOP_TIME: f64 = 10.0;
+pub const STOP_TIME: f64 = 1.0;
 /// Communication step of the default experiment, in s.
 pub const STEP_SIZE: f64 = 1e-3;
 /// Initial pole angle of the recorded regulation, in rad.
@@ -86,15 +86,18 @@ pub fn record_closed_loop(controller: &Fmu) -> Result<ClosedLoopRecord> {
     Ok(rec)
 }
 
-/// The input table of model `id`: `x1, x2, x2_dot` for the controller PrnnAbc, `u` for a plant.
+/// The input table of model `id`, one column per input of the FMU: `x1, x2, x2_dot` of the loop
+/// and the reference `x1d, x1d_dot, x1d_ddot` (0: regulation) for the controller PrnnAbc; the
+/// force `u` of the loop and the disturbance `d` (0) for a plant.
 pub fn input_table(id: &str, rec: &ClosedLoopRecord) -> Result<InputTable> {
+    let zero = vec![0.0; rec.time.len()];
     let (names, signals): (Vec<&str>, Vec<&Vec<f64>>) = if id == "PrnnAbc" {
         (
-            vec!["x1", "x2", "x2_dot"],
-            vec![&rec.x1, &rec.x2, &rec.x2_dot],
+            vec!["x1", "x2", "x2_dot", "x1d", "x1d_dot", "x1d_ddot"],
+            vec![&rec.x1, &rec.x2, &rec.x2_dot, &zero, &zero, &zero],
         )
     } else {
-        (vec!["u"], vec![&rec.u])
+        (vec!["u", "d"], vec![&rec.u, &zero])
     };
     let mut columns = vec!["time".to_string()];
     columns.extend(names.iter().map(|s| s.to_string()));
@@ -161,7 +164,14 @@ pub fn reference_files(
             row
         })
         .collect();
-    let (columns, rows) = open_loop::run(fmu, &table, STOP_TIME, STEP_SIZE, &[])
+    let (columns, rows) = open_loop::run(
+        fmu,
+        &table,
+        STOP_TIME,
+        STEP_SIZE,
+        &[],
+        open_loop::Recording::Importer,
+    )
         .with_context(|| format!("default experiment of {id}"))?;
     Ok(vec![
         (

@@ -158,7 +158,7 @@ struct Unknown {
 /// got as Integer; inputs carry a start value and no `initial` attribute; parameters
 /// carry their start value (`initial` defaults to exact); outputs carry no start (`initial`
 /// defaults to calculated); `ModelStructure/Outputs` lists every output with the 1-based indices
-/// of the inputs it depends on directly; `InitialUnknowns` lists exactly the outputs.
+/// of the inputs it depends on directly (FMI 2.0 counts only inputs among the knowns); `InitialUnknowns` lists exactly the outputs.
 pub fn model_description<M: CoSimModel>() -> String {
     let vars = M::variables();
     let index_of = |name: &str| {
@@ -207,10 +207,14 @@ pub fn model_description<M: CoSimModel>() -> String {
     let output_unknowns = outputs
         .iter()
         .map(|&i| {
-            let deps = vars[i - 1]
-                .depends_on
+            let mut deps: Vec<usize> = M::output_dependencies(&vars[i - 1], true)
                 .iter()
-                .map(|name| index_of(name).to_string())
+                .map(|d| index_of(d.name))
+                .collect();
+            deps.sort_unstable();
+            let deps = deps
+                .iter()
+                .map(usize::to_string)
                 .collect::<Vec<_>>()
                 .join(" ");
             Unknown {

@@ -6,7 +6,7 @@ use crate::{
     causality_name, type_definitions_of, units_of, variability_name, DefaultExperiment,
     Enumeration, LogCategories, UnitDefinitions,
 };
-use fmi_export::{Causality, CoSimModel, VarType};
+use fmi_export::{Causality, CoSimModel, VarType, Variable};
 use serde::Serialize;
 
 #[derive(Serialize)]
@@ -171,22 +171,24 @@ enum Unknown {
     InitialUnknown {
         #[serde(rename = "@valueReference")]
         value_reference: u32,
+        #[serde(rename = "@dependencies")]
+        dependencies: String,
+        #[serde(rename = "@dependenciesKind", skip_serializing_if = "String::is_empty")]
+        dependencies_kind: String,
     },
 }
 
 /// The FMI 3.0 modelDescription.xml of model `M` as a UTF-8 string.
 ///
 /// The variables keep the names, value references, units and ranges of the FMI 2.0 description.
-/// `ModelStructure/Output` lists every output with the value references of the inputs it
-/// depends on directly (all of kind `dependent`); `InitialUnknown` lists every output without a
-/// `dependencies` attribute: its initial value may depend on every input and parameter.
+/// `ModelStructure/Output` lists every output with the value references of the knowns it
+/// depends on directly at a communication point, inputs and parameters
+/// ([`CoSimModel::output_dependencies`]); `InitialUnknown` lists every output with every input
+/// and parameter ([`CoSimModel::initial_dependencies`]). Every kind is `dependent`: the law
+/// is nonlinear in its knowns, and even `S1 = x1 - x1d` is not a constant factor times `x1`
+/// for every `x1`, because the law saturates its inputs.
 pub fn model_description<M: CoSimModel>() -> String {
     let vars = M::variables();
-    let vr_of = |name: &str| {
-        M::variable_by_name(name)
-            .unwrap_or_else(|| panic!("dependency {name} is not in the variable table"))
-            .vr
-    };
     let variables = vars
         .iter()
         .map(|v| {
@@ -232,10 +234,15 @@ pub fn model_description<M: CoSimModel>() -> String {
         .iter()
         .filter(|v| v.causality == Causality::Output)
         .collect();
+    let vrs = |deps: Vec<&Variable<M::Access>>| {
+        deps.iter()
+            .map(|d| d.vr.to_string())
+            .collect::<Vec<_>>()
+    };
     let mut unknowns: Vec<Unknown> = outputs
         .iter()
         .map(|v| {
-            let deps: Vec<String> = v.depends_on.iter().map(|n| vr_of(n).to_string()).collect();
+            let deps = vrs(M::output_dependencies(v, false));
             Unknown::Output {
                 value_reference: v.vr,
                 dependencies: deps.join(" "),
@@ -243,8 +250,11 @@ pub fn model_description<M: CoSimModel>() -> String {
             }
         })
         .collect();
+    let initial = vrs(M::initial_dependencies());
     unknowns.extend(outputs.iter().map(|v| Unknown::InitialUnknown {
         value_reference: v.vr,
+        dependencies: initial.join(" "),
+        dependencies_kind: vec!["dependent"; initial.len()].join(" "),
     }));
     let types: Vec<_> = type_definitions_of::<M>()
         .into_iter()

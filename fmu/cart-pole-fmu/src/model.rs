@@ -91,7 +91,7 @@ impl CoSimModel for CartPoleModel {
         model_identifier: "CartPole",
         description: "Inverted pendulum on a cart: the analytic model (eq. 1 of the paper, a frictionless cart with a uniform rod) integrated by RK4 with internal substeps",
         start_time: 0.0,
-        stop_time: 10.0,
+        stop_time: 1.0,
         step_size: 0.001,
     };
 

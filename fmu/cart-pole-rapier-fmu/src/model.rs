@@ -246,7 +246,7 @@ impl CoSimModel for CartPoleRapierModel {
         model_identifier: "CartPoleRapier",
         description: "Inverted pendulum on a cart with joint-level rigid-body physics in rapier2d (f64): a cart on a prismatic joint, a uniform rod on a revolute joint",
         start_time: 0.0,
-        stop_time: 10.0,
+        stop_time: 1.0,
         step_size: 0.001,
     };
 

@@ -63,6 +63,28 @@ fn lookup<M: CoSimModel>(
         })
 }
 
+/// Whether `var` has a value in `state`. Before initialization (FMI 3.0's Instantiated, where
+/// getters return start values) only variables with a start value have one: inputs and
+/// parameters. Outputs are calculated (no start value) and time starts at
+/// `EnterInitializationMode`.
+fn check_gettable<A>(var: &Variable<A>, state: State) -> Result<(), ModelError> {
+    if state != State::Instantiated {
+        return Ok(());
+    }
+    match var.causality {
+        Causality::Output => Err(ModelError(format!(
+            "{} is a calculated output without a start value: it has a value from \
+             Initialization Mode on",
+            var.name
+        ))),
+        Causality::Independent => Err(ModelError(format!(
+            "{} is the independent variable: it has a value from Initialization Mode on",
+            var.name
+        ))),
+        Causality::Parameter | Causality::Input => Ok(()),
+    }
+}
+
 /// Reads Real variables into `out` (same length as `vrs`).
 pub fn get_reals<M: CoSimModel, V: Version>(
     inst: &mut Instance<M, V>,
@@ -72,6 +94,7 @@ pub fn get_reals<M: CoSimModel, V: Version>(
 ) -> Result<(), ModelError> {
     for (&vr, slot) in vrs.iter().zip(out) {
         let var = lookup::<M>(vr, access)?;
+        check_gettable(var, inst.current.state)?;
         *slot = if var.causality == Causality::Independent {
             inst.current.time
         } else {
@@ -89,7 +112,9 @@ pub fn get_integers<M: CoSimModel, V: Version, T: From<i32>>(
     access: Access,
 ) -> Result<(), ModelError> {
     for (&vr, slot) in vrs.iter().zip(out) {
-        *slot = T::from(inst.current.model.get_integer(lookup::<M>(vr, access)?)?);
+        let var = lookup::<M>(vr, access)?;
+        check_gettable(var, inst.current.state)?;
+        *slot = T::from(inst.current.model.get_integer(var)?);
     }
     Ok(())
 }

@@ -52,7 +52,8 @@ pub enum State {
     ReconfigurationMode = 1 << 9,
     /// After terminate.
     Terminated = 1 << 10,
-    /// After an internal error: only reset and free remain.
+    /// FMI 2.0: after an internal error, where only getters, FMU states, reset and free remain
+    /// (FMI 3.0 goes to Terminated instead).
     Error = 1 << 11,
     /// Unusable.
     Fatal = 1 << 12,
@@ -107,6 +108,9 @@ pub trait Version: Sized + 'static {
     const CODE: u8;
     /// The `fmiVersion` text, e.g. "2.0".
     const NAME: &'static str;
+    /// The state an internal error (a caught panic) leaves the instance in: FMI 2.0's Error,
+    /// FMI 3.0's Terminated (FMI 3.0 has no Error state).
+    const FAILED: State;
     /// The importer's logger callback with its environment pointer.
     type Logger: Copy;
     /// The functions that take an instance.
@@ -301,7 +305,7 @@ pub fn guard<M: CoSimModel, V: Version>(
                 .map(|s| s.to_string())
                 .or_else(|| panic.downcast_ref::<String>().cloned())
                 .unwrap_or_default();
-            instance.current.state = State::Error;
+            instance.current.state = V::FAILED;
             instance.log_error(&format!("{}: internal error: {what}", V::func_name(func)));
             Status::Error
         }

@@ -98,7 +98,10 @@ pub struct Variable<A: 'static> {
     pub min: Option<f64>,
     /// Largest legal value, inclusive (FMI `max`), if any: the layer rejects larger values.
     pub max: Option<f64>,
-    /// For an output: the names of the inputs it depends on directly (direct feedthrough).
+    /// For an output: the names of the knowns it depends on directly at a communication
+    /// point, inputs (direct feedthrough) and parameters. FMI 3.0 lists both
+    /// (`ModelStructure/Output`, `fmi3GetVariableDependencies`); FMI 2.0 counts only inputs
+    /// among the knowns, so its `Outputs` list the inputs alone.
     pub depends_on: &'static [&'static str],
     /// How the model reads and writes the variable.
     pub access: A,
@@ -172,7 +175,9 @@ pub struct ModelInfo {
     pub description: &'static str,
     /// Default experiment: start time in s.
     pub start_time: f64,
-    /// Default experiment: stop time in s.
+    /// Default experiment: stop time in s. At most 1000 steps of `step_size`: fmpy doubles the
+    /// output interval of a default run until there are no more, fmusim never does, and the two
+    /// then run the FMU's reference input at different steps.
     pub stop_time: f64,
     /// Default experiment: step size in s.
     pub step_size: f64,
@@ -321,6 +326,39 @@ pub trait CoSimModel: Clone + Send + 'static {
             (_, VarType::Real) => fresh.get_real(var).ok(),
             (_, _) => fresh.get_integer(var).ok().map(f64::from),
         }
+    }
+
+    /// The knowns that output `var` depends on directly at a communication point
+    /// ([`Variable::depends_on`]) in value-reference order: inputs and parameters for FMI 3.0
+    /// (`fmi2 = false`), inputs only for FMI 2.0. Panics on a name that is not in the table
+    /// (a programming error the XML tests show at once).
+    fn output_dependencies(
+        var: &Variable<Self::Access>,
+        fmi2: bool,
+    ) -> Vec<&'static Variable<Self::Access>> {
+        let mut deps: Vec<_> = var
+            .depends_on
+            .iter()
+            .map(|name| {
+                Self::variable_by_name(name)
+                    .unwrap_or_else(|| panic!("dependency {name} is not in the variable table"))
+            })
+            .filter(|d| !fmi2 || d.causality == Causality::Input)
+            .collect();
+        deps.sort_by_key(|d| d.vr);
+        deps
+    }
+
+    /// The knowns that every output's initial value may depend on in Initialization Mode
+    /// (FMI 3.0 `InitialUnknown`): every input and every parameter, in value-reference order.
+    /// The models are time-invariant, so not the start time.
+    fn initial_dependencies() -> Vec<&'static Variable<Self::Access>> {
+        let mut deps: Vec<_> = Self::variables()
+            .iter()
+            .filter(|v| matches!(v.causality, Causality::Input | Causality::Parameter))
+            .collect();
+        deps.sort_by_key(|d| d.vr);
+        deps
     }
 
     /// The model's GUID (FMI 2.0) and instantiation token (FMI 3.0).

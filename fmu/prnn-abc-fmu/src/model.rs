@@ -130,9 +130,23 @@ pub static PHI_START: EnumType = EnumType {
     ],
 };
 
-/// Direct feedthrough of the force outputs: everything but `x2_dot`.
-const FORCE_DEPS: &[&str] = &["x1", "x2", "x1d", "x1d_dot", "x1d_ddot"];
-const S2_DEPS: &[&str] = &["x1", "x2", "x1d", "x1d_dot"];
+// The knowns each output depends on directly at a communication point: the inputs (direct
+// feedthrough; FMI 2.0 lists only these) and the parameters (FMI 3.0 counts them among the
+// knowns, 2.4.8). The law evaluates `u = PR((phi - P)/Q)` with `P = T B E`, `Q = T B^2 + R`
+// (eq. 23), `E` from `A-hat` (which takes `g`) and `c1`, `c2` (eq. 18), and the projection onto
+// `[u_min, u_max]`. Never `x2_dot` (used by the estimator's update only), `prnn_rate` (moves
+// phi over a step), or `m_c`, `m`, `l` and the estimator's settings: they set or move the
+// estimates, which are the FMU's state (outputs theta*_hat, d_hat).
+/// The projected force `u` and the exact QP solution `u_qp`.
+const FORCE_DEPS: &[&str] = &[
+    "x1", "x2", "x1d", "x1d_dot", "x1d_ddot", "c1", "c2", "T", "R", "u_min", "u_max", "g",
+];
+/// The raw network output `(phi - P)/Q`: no projection, so not the bounds.
+const U_PRNN_DEPS: &[&str] = &["x1", "x2", "x1d", "x1d_dot", "x1d_ddot", "c1", "c2", "T", "R", "g"];
+/// `S1 = x1 - x1d`.
+const S1_DEPS: &[&str] = &["x1", "x1d"];
+/// `S2 = x2 - x1d_dot + c1 S1` and `V = S1^2/2 + S2^2/2`.
+const S2_DEPS: &[&str] = &["x1", "x2", "x1d", "x1d_dot", "c1"];
 
 macro_rules! var {
     ($name:literal, $vr:literal, $ty:ident $(($en:expr))?, $caus:ident, $var:ident, $unit:expr, $min:expr, $max:expr, $deps:expr, $access:expr, $desc:literal) => {
@@ -180,13 +194,13 @@ pub static VARIABLES: [Variable<Access>; 39] = [
     // Outputs.
     var!("u", 10, Real, Output, Continuous, Some("N"), N, N, FORCE_DEPS, Access::Output(|o| o.u),
         "Applied force on the cart along +x, PR((phi - P)/Q), always within [u_min, u_max]"),
-    var!("u_prnn", 11, Real, Output, Continuous, Some("N"), N, N, FORCE_DEPS, Access::Output(|o| o.u_prnn),
+    var!("u_prnn", 11, Real, Output, Continuous, Some("N"), N, N, U_PRNN_DEPS, Access::Output(|o| o.u_prnn),
         "Raw network output (phi - P)/Q of eq. 32, not projected"),
     var!("u_qp", 12, Real, Output, Continuous, Some("N"), N, N, FORCE_DEPS, Access::Output(|o| o.u_qp),
         "Exact QP solution clip(-P/Q, u_min, u_max) with the current estimates"),
     var!("phi", 13, Real, Output, Continuous, None, N, N, &[], Access::Output(|o| o.phi),
         "State of the projection recurrent neural network"),
-    var!("S1", 14, Real, Output, Continuous, Some("rad"), N, N, &["x1", "x1d"], Access::Output(|o| o.terms.s1),
+    var!("S1", 14, Real, Output, Continuous, Some("rad"), N, N, S1_DEPS, Access::Output(|o| o.terms.s1),
         "Tracking error S1 = x1 - x1d (eq. 4)"),
     var!("S2", 15, Real, Output, Continuous, Some("rad/s"), N, N, S2_DEPS, Access::Output(|o| o.terms.s2),
         "Second backstepping error S2 = x2 - x1d_dot + c1 S1 (eq. 6)"),
@@ -393,7 +407,7 @@ impl CoSimModel for PrnnAbcModel {
         model_identifier: "PrnnAbc",
         description: "PRNN-ABC: projection recurrent neural network based adaptive backstepping control of an inverted pendulum on a cart",
         start_time: 0.0,
-        stop_time: 10.0,
+        stop_time: 1.0,
         step_size: 0.001,
     };
 

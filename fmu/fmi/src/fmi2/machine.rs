@@ -144,6 +144,7 @@ pub struct Logger {
 impl Version for Fmi2 {
     const CODE: u8 = 2;
     const NAME: &'static str = "2.0";
+    const FAILED: State = State::Error;
     type Logger = Logger;
     type Func = Func;
 

@@ -421,10 +421,14 @@ pub unsafe fn fmi3SetInt64<M: CoSimModel>(
     })
 }
 
-/// The output of value reference `vr` and the value references of the inputs it depends on.
+/// The value references that output `vr` depends on in `state`: before
+/// `fmi3ExitInitializationMode` the initial dependencies (every input and parameter, as
+/// `InitialUnknown` declares), afterwards the knowns at a communication point (inputs and
+/// parameters, as `ModelStructure/Output` declares). FMI 3.0.2, 2.2.10.
 fn dependencies<M: CoSimModel>(
     vr: fmi3ValueReference,
-) -> Result<impl Iterator<Item = u32>, ModelError> {
+    state: State,
+) -> Result<Vec<u32>, ModelError> {
     let var = M::statics()
         .row(vr)
         .map(|i| &M::variables()[i])
@@ -435,11 +439,12 @@ fn dependencies<M: CoSimModel>(
             var.name
         ));
     }
-    Ok(var.depends_on.iter().map(|name| {
-        M::variable_by_name(name)
-            .expect("a dependency names a variable of the table")
-            .vr
-    }))
+    let deps = if matches!(state, State::Instantiated | State::InitializationMode) {
+        M::initial_dependencies()
+    } else {
+        M::output_dependencies(var, false)
+    };
+    Ok(deps.iter().map(|d| d.vr).collect())
 }
 
 /// `fmi3GetNumberOfVariableDependencies` for model `M`, from the table.
@@ -451,8 +456,8 @@ pub unsafe fn fmi3GetNumberOfVariableDependencies<M: CoSimModel>(
     vr: fmi3ValueReference,
     n: *mut usize,
 ) -> fmi3Status {
-    run::<M>(c, Func::GetNumberOfVariableDependencies, |_| {
-        let count = dependencies::<M>(vr)?.count();
+    run::<M>(c, Func::GetNumberOfVariableDependencies, |inst| {
+        let count = dependencies::<M>(vr, inst.current.state)?.len();
         if n.is_null() {
             return err("nDependencies is NULL");
         }
@@ -463,7 +468,7 @@ pub unsafe fn fmi3GetNumberOfVariableDependencies<M: CoSimModel>(
 }
 
 /// `fmi3GetVariableDependencies` for model `M`, from the table: every dependency is of kind
-/// `fmi3Dependent` on a scalar (element index 0).
+/// `fmi3Dependent` on a scalar (element index 0), as the XML declares.
 ///
 /// # Safety
 /// Pointer arguments must be valid as the FMI 3.0 standard requires.
@@ -476,8 +481,9 @@ pub unsafe fn fmi3GetVariableDependencies<M: CoSimModel>(
     dependency_kinds: *mut fmi3DependencyKind,
     n: usize,
 ) -> fmi3Status {
-    run::<M>(c, Func::GetVariableDependencies, |_| {
-        let count = dependencies::<M>(dependent)?.count();
+    run::<M>(c, Func::GetVariableDependencies, |inst| {
+        let deps = dependencies::<M>(dependent, inst.current.state)?;
+        let count = deps.len();
         if n != count {
             return err(format!(
                 "nDependencies = {n}, but the variable has {count} dependencies"
@@ -494,7 +500,7 @@ pub unsafe fn fmi3GetVariableDependencies<M: CoSimModel>(
             )
         }?;
         let kinds = unsafe { c_slice_mut(dependency_kinds, n, "dependencyKinds") }?;
-        for (i, vr) in dependencies::<M>(dependent)?.enumerate() {
+        for (i, &vr) in deps.iter().enumerate() {
             e1[i] = 0;
             ind[i] = vr;
             e2[i] = 0;

@@ -17,8 +17,6 @@ const STEP: u16 = State::StepMode.bit();
 const INTER: u16 = State::IntermediateUpdateMode.bit();
 const RECONF: u16 = State::ReconfigurationMode.bit();
 const TERM: u16 = State::Terminated.bit();
-const ERR: u16 = State::Error.bit();
-const FATAL: u16 = State::Fatal.bit();
 
 /// The FMI 3.0 functions that take an instance and that the FMU provides.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -48,43 +46,70 @@ pub enum Func {
     NotProvided(&'static str),
 }
 
-const ALL_BUT_FATAL: u16 = INST | CONF | INIT | EVENT | STEP | INTER | RECONF | TERM | ERR;
+/// FMI 3.0's super state "FMU State Settable" (3.0.2, 2.3.1): every state the FMU can be in
+/// until it is freed or a call returns fmi3Fatal.
+const SETTABLE: u16 = INST | CONF | INIT | EVENT | STEP | INTER | RECONF | TERM;
+/// FMI 3.0's super state "Initialized" (2.3.5) of Co-Simulation: after
+/// fmi3ExitInitializationMode and before fmi3Terminate.
+const INITIALIZED: u16 = EVENT | STEP | RECONF;
 
-/// Each provided function with its C name and the states in which it may be called.
+/// Each provided function with its C name and the states in which it may be called, cell by
+/// cell from the state descriptions of FMI 3.0.2 (2.3 common states, 4.2 Co-Simulation):
+///
+/// - `fmi3Get{VariableType}`: Instantiated (start values, 2.3.2), Initialization Mode,
+///   Event Mode, Step Mode, Intermediate Update Mode (intermediate variables only) and
+///   Terminated; not Configuration or Reconfiguration Mode, where only structural parameters
+///   are set.
+/// - `fmi3Set{VariableType}`: Instantiated, Initialization Mode, Event Mode, Step Mode and
+///   Intermediate Update Mode; Configuration and Reconfiguration Mode serve structural
+///   parameters only, which these models do not have, and Terminated allows no setter.
+/// - `fmi3Terminate`: the super state Initialized; `fmi3DoStep`: Step Mode.
+/// - `fmi3GetNumberOfVariableDependencies`, `fmi3GetVariableDependencies`: Step Mode (4.2.1),
+///   Event Mode, and before fmi3ExitInitializationMode, where they return the initial
+///   dependencies (2.2.10).
+/// - `fmi3SetDebugLogging`, `fmi3Reset`, the FMU-state functions: FMU State Settable;
+///   `fmi3FreeInstance` in every state, Fatal included.
+///
+/// FMI 3.0 has no Error state: a call that returns fmi3Error leaves the instance in
+/// Terminated by the standard (2.3.1). This layer is stricter about what an error costs: a
+/// rejected call changes nothing and the instance stays where it was, so an importer that
+/// follows the standard (and calls only what Terminated allows) and one that retries both
+/// work. Only an internal error (a caught panic) moves the instance to Terminated.
+///
+/// Configuration, Event, Intermediate Update and Reconfiguration Mode are never entered (no
+/// structural parameters, `hasEventMode="false"`, no intermediate update); their cells follow
+/// the standard all the same.
 pub const CALL_TABLE: [(Func, &str, u16); 17] = {
     use Func::*;
-    let getters = INIT | CONF | RECONF | EVENT | STEP | INTER | TERM | ERR;
-    let setters = INST | CONF | RECONF | INIT | EVENT | STEP | INTER;
-    let state_fns = INST | INIT | EVENT | STEP | TERM | ERR;
+    let getters = INST | INIT | EVENT | STEP | INTER | TERM;
+    let setters = INST | INIT | EVENT | STEP | INTER;
+    let dependencies = INST | INIT | EVENT | STEP;
     [
-        (SetDebugLogging, "fmi3SetDebugLogging", ALL_BUT_FATAL),
-        (FreeInstance, "fmi3FreeInstance", ALL_BUT_FATAL | FATAL),
+        (SetDebugLogging, "fmi3SetDebugLogging", SETTABLE),
+        // Every bit, not only FMI 3.0's states: an instance can always be freed.
+        (FreeInstance, "fmi3FreeInstance", u16::MAX),
         (EnterInitializationMode, "fmi3EnterInitializationMode", INST),
         (ExitInitializationMode, "fmi3ExitInitializationMode", INIT),
-        (Terminate, "fmi3Terminate", EVENT | STEP),
-        (Reset, "fmi3Reset", ALL_BUT_FATAL),
+        (Terminate, "fmi3Terminate", INITIALIZED),
+        (Reset, "fmi3Reset", SETTABLE),
         (Get(""), "fmi3Get{VariableType}", getters),
         (Set(""), "fmi3Set{VariableType}", setters),
         (
             GetNumberOfVariableDependencies,
             "fmi3GetNumberOfVariableDependencies",
-            INST | INIT | EVENT | STEP | TERM | ERR,
+            dependencies,
         ),
         (
             GetVariableDependencies,
             "fmi3GetVariableDependencies",
-            INST | INIT | EVENT | STEP | TERM | ERR,
+            dependencies,
         ),
-        (GetFMUState, "fmi3GetFMUState", state_fns),
-        (SetFMUState, "fmi3SetFMUState", state_fns),
-        (FreeFMUState, "fmi3FreeFMUState", state_fns),
-        (
-            SerializedFMUStateSize,
-            "fmi3SerializedFMUStateSize",
-            state_fns,
-        ),
-        (SerializeFMUState, "fmi3SerializeFMUState", state_fns),
-        (DeserializeFMUState, "fmi3DeserializeFMUState", state_fns),
+        (GetFMUState, "fmi3GetFMUState", SETTABLE),
+        (SetFMUState, "fmi3SetFMUState", SETTABLE),
+        (FreeFMUState, "fmi3FreeFMUState", SETTABLE),
+        (SerializedFMUStateSize, "fmi3SerializedFMUStateSize", SETTABLE),
+        (SerializeFMUState, "fmi3SerializeFMUState", SETTABLE),
+        (DeserializeFMUState, "fmi3DeserializeFMUState", SETTABLE),
         (DoStep, "fmi3DoStep", STEP),
     ]
 };
@@ -130,7 +155,7 @@ impl Func {
     #[inline]
     pub fn allowed_in(self, state: State) -> bool {
         let mask = match self {
-            Self::NotProvided(_) => ALL_BUT_FATAL,
+            Self::NotProvided(_) => SETTABLE,
             _ => self.row().map_or(0, |r| r.2),
         };
         mask & state.bit() != 0
@@ -153,6 +178,7 @@ pub struct Logger {
 impl Version for Fmi3 {
     const CODE: u8 = 3;
     const NAME: &'static str = "3.0";
+    const FAILED: State = State::Terminated;
     type Logger = Logger;
     type Func = Func;
 
@@ -191,7 +217,6 @@ impl Version for Fmi3 {
             State::IntermediateUpdateMode => "IntermediateUpdateMode",
             State::ReconfigurationMode => "ReconfigurationMode",
             State::Terminated => "Terminated",
-            State::Error => "Error",
             State::Fatal => "Fatal",
             _ => "(not an FMI 3.0 state)",
         }
