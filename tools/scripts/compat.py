@@ -232,7 +232,8 @@ def fmucontainer_rows():
                                    f"closed loop PrnnAbc + {p} in a container FMU", False,
                                    (r.stdout + r.stderr).strip().splitlines()[-1][:120]))
                     continue
-                res = simulate_fmu(str(built), output=["x1"], step_size=H, output_interval=H)
+                res = simulate_fmu(str(built), output=["x1"], stop_time=STOP, step_size=H,
+                                   output_interval=H)
                 x1 = res["x1"]
                 ok = abs(x1[-1]) < 1e-3 and abs(x1).max() <= 0.2 + 1e-9
                 out.append(row("fmucontainer (FMU Manipulation Toolbox)", v, fmi,

@@ -20,25 +20,29 @@ cargo test --release --workspace
 step "package the FMUs (target/fmu: FMI 2.0, target/fmu/fmi3: FMI 3.0)"
 cargo xtask fmu
 
-step "leaks: 10,000 FMU lifecycles per FMI version, natively (memory flat) and under valgrind"
+step "leaks: 10,000 lifecycles of each FMU (PrnnAbc, CartPole, CartPoleRapier) per FMI version natively (memory flat), 2,000 under valgrind"
 cargo build --release --quiet -p prnn-abc-fmu --example lifecycle
 target/release/examples/lifecycle 10000 --check-flat
 # The handle registry's slot chunks live for the whole process (still reachable); definite and
-# indirect leaks fail the run.
+# indirect leaks fail the run. A leak in any cycle shows, so valgrind runs fewer of them.
 valgrind -q --leak-check=full --show-possibly-lost=no --errors-for-leak-kinds=definite,indirect \
-    --error-exitcode=1 target/release/examples/lifecycle 10000
+    --error-exitcode=1 target/release/examples/lifecycle 2000
 
-step "fuzz smoke run (libFuzzer + AddressSanitizer, ${FUZZ_SECONDS:-60} s)"
+step "fuzz smoke runs (libFuzzer + AddressSanitizer, ${FUZZ_SECONDS:-20} s per FMU: PrnnAbc, CartPole, CartPoleRapier)"
 command -v cargo-fuzz >/dev/null 2>&1 || cargo install --locked --quiet cargo-fuzz
 # cargo fuzz passes nightly-only flags (-Zsanitizer=address); RUSTC_BOOTSTRAP lets the stable
 # toolchain accept them.
 mkdir -p target
-if ! (cd fuzz && RUSTC_BOOTSTRAP=1 cargo fuzz run -O fmi_calls -- \
-    -max_total_time="${FUZZ_SECONDS:-60}" -print_final_stats=1) > target/fuzz-smoke.log 2>&1; then
-    tail -60 target/fuzz-smoke.log
-    exit 1
-fi
-grep -E "^(Done|stat::number_of_executed_units)" target/fuzz-smoke.log
+for fuzz_target in fmi_calls plant_calls rapier_plant_calls; do
+    log="target/fuzz-smoke-$fuzz_target.log"
+    if ! (cd fuzz && RUSTC_BOOTSTRAP=1 cargo fuzz run -O "$fuzz_target" -- \
+        -max_total_time="${FUZZ_SECONDS:-20}" -print_final_stats=1) > "$log" 2>&1; then
+        tail -60 "$log"
+        exit 1
+    fi
+    printf '%s: ' "$fuzz_target"
+    grep -E "^stat::number_of_executed_units" "$log"
+done
 
 step "the demo into target/demo-check (checked by tests/python/test_demo.py)"
 target/release/xtask demo --out target/demo-check > target/demo-check.log

@@ -264,8 +264,8 @@ pub fn run(
         let v = fmu
             .variable(name)
             .with_context(|| format!("input CSV column {name}"))?;
-        let settable = v.causality == "input"
-            || (v.causality == "parameter" && v.variability == "tunable");
+        let settable =
+            v.causality == "input" || (v.causality == "parameter" && v.variability == "tunable");
         if !settable || kind_of(v).is_none() {
             bail!(
                 "input CSV column {name}: not a Real, Integer, Enumeration or Boolean input (or \
@@ -343,7 +343,12 @@ mod tests {
     fn table() -> InputTable {
         InputTable::new(
             vec!["time".into(), "a".into()],
-            vec![vec![0.0, 0.0], vec![1.0, 2.0], vec![1.0, 5.0], vec![2.0, -1.0]],
+            vec![
+                vec![0.0, 0.0],
+                vec![1.0, 2.0],
+                vec![1.0, 5.0],
+                vec![2.0, -1.0],
+            ],
         )
         .unwrap()
     }

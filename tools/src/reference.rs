@@ -172,7 +172,7 @@ pub fn reference_files(
         &[],
         open_loop::Recording::Importer,
     )
-        .with_context(|| format!("default experiment of {id}"))?;
+    .with_context(|| format!("default experiment of {id}"))?;
     Ok(vec![
         (
             format!("{LS_REF_DIR}/fmi-ls-manifest.xml"),

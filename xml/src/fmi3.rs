@@ -234,11 +234,8 @@ pub fn model_description<M: CoSimModel>() -> String {
         .iter()
         .filter(|v| v.causality == Causality::Output)
         .collect();
-    let vrs = |deps: Vec<&Variable<M::Access>>| {
-        deps.iter()
-            .map(|d| d.vr.to_string())
-            .collect::<Vec<_>>()
-    };
+    let vrs =
+        |deps: Vec<&Variable<M::Access>>| deps.iter().map(|d| d.vr.to_string()).collect::<Vec<_>>();
     let mut unknowns: Vec<Unknown> = outputs
         .iter()
         .map(|v| {

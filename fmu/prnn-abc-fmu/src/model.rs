@@ -142,7 +142,9 @@ const FORCE_DEPS: &[&str] = &[
     "x1", "x2", "x1d", "x1d_dot", "x1d_ddot", "c1", "c2", "T", "R", "u_min", "u_max", "g",
 ];
 /// The raw network output `(phi - P)/Q`: no projection, so not the bounds.
-const U_PRNN_DEPS: &[&str] = &["x1", "x2", "x1d", "x1d_dot", "x1d_ddot", "c1", "c2", "T", "R", "g"];
+const U_PRNN_DEPS: &[&str] = &[
+    "x1", "x2", "x1d", "x1d_dot", "x1d_ddot", "c1", "c2", "T", "R", "g",
+];
 /// `S1 = x1 - x1d`.
 const S1_DEPS: &[&str] = &["x1", "x1d"];
 /// `S2 = x2 - x1d_dot + c1 S1` and `V = S1^2/2 + S2^2/2`.

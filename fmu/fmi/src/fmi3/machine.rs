@@ -107,7 +107,11 @@ pub const CALL_TABLE: [(Func, &str, u16); 17] = {
         (GetFMUState, "fmi3GetFMUState", SETTABLE),
         (SetFMUState, "fmi3SetFMUState", SETTABLE),
         (FreeFMUState, "fmi3FreeFMUState", SETTABLE),
-        (SerializedFMUStateSize, "fmi3SerializedFMUStateSize", SETTABLE),
+        (
+            SerializedFMUStateSize,
+            "fmi3SerializedFMUStateSize",
+            SETTABLE,
+        ),
         (SerializeFMUState, "fmi3SerializeFMUState", SETTABLE),
         (DeserializeFMUState, "fmi3DeserializeFMUState", SETTABLE),
         (DoStep, "fmi3DoStep", STEP),
