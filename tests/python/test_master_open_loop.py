@@ -51,14 +51,19 @@ SLAVE = textwrap.dedent('''
 ''')
 
 
+def build_pythonfmu(tmp_path_factory, name, source):
+    """Builds `name`.fmu from the pythonfmu slave class `source` in a fresh folder."""
+    d = tmp_path_factory.mktemp(name)
+    (d / f"{name}.py").write_text(source)
+    exe = pathlib.Path(sys.executable).parent / "pythonfmu"
+    subprocess.run([str(exe), "build", "-f", str(d / f"{name}.py"), "-d", str(d)], check=True,
+                   capture_output=True)
+    return d / f"{name}.fmu"
+
+
 @pytest.fixture(scope="module")
 def gain_fmu(tmp_path_factory):
-    d = tmp_path_factory.mktemp("pythonfmu")
-    (d / "Gain.py").write_text(SLAVE)
-    exe = pathlib.Path(sys.executable).parent / "pythonfmu"
-    subprocess.run([str(exe), "build", "-f", str(d / "Gain.py"), "-d", str(d)], check=True,
-                   capture_output=True)
-    return d / "Gain.fmu"
+    return build_pythonfmu(tmp_path_factory, "Gain", SLAVE)
 
 
 def embedded_python_env():
@@ -209,12 +214,7 @@ FEED_OUT = ["c_out", "d_out", "i_out", "b_out"]
 
 @pytest.fixture(scope="module")
 def feedthrough_fmu(tmp_path_factory):
-    d = tmp_path_factory.mktemp("feedthrough")
-    (d / "Feedthrough.py").write_text(FEEDTHROUGH)
-    exe = pathlib.Path(sys.executable).parent / "pythonfmu"
-    subprocess.run([str(exe), "build", "-f", str(d / "Feedthrough.py"), "-d", str(d)], check=True,
-                   capture_output=True)
-    return d / "Feedthrough.fmu"
+    return build_pythonfmu(tmp_path_factory, "Feedthrough", FEEDTHROUGH)
 
 
 def master_open_loop(fmu, rows_csv, tmp_path, *flags, env=None):
