@@ -4,7 +4,7 @@
 //! optionally the wall time of a sweep on all cores.
 
 use crate::fmi_import::Fmu;
-use anyhow::Result;
+use anyhow::{Context, Result};
 use fmi_export::fmi2::api::*;
 use fmi_export::fmi2::types::*;
 use fmi_export::CoSimModel;
@@ -322,4 +322,199 @@ pub fn fmpy_period_us(python: &Path, fmu: &Path, periods: u64) -> Result<f64> {
     v["us_per_period"]
         .as_f64()
         .context("bench_fmpy.py printed no us_per_period")
+}
+
+/// The performance anchors: a hand-written C period of the law (`ref_law.c`), the same period
+/// through an unpacked FMI 2.0 PrnnAbc FMU's C ABI (`fmu_period.c`), and an fmpy closed loop
+/// (`fmpy_loop.py`), each printing its time per control period. [`anchors`] compiles the C
+/// pair with the system's C compiler, runs them alternately and compares their medians with the
+/// packaged FMU and with the whole sweep command.
+pub const ANCHOR_FILES: [&str; 3] = ["ref_law.c", "fmu_period.c", "fmpy_loop.py"];
+
+/// The first number in `text` that is followed by `unit` (e.g. `" ns"`), or, with `unit`
+/// empty, the last number in it.
+fn number_in(text: &str, unit: &str) -> Option<f64> {
+    let mut found = None;
+    let bytes = text.as_bytes();
+    let mut i = 0;
+    while i < bytes.len() {
+        let start = i;
+        while i < bytes.len() && (bytes[i].is_ascii_digit() || bytes[i] == b'.') {
+            i += 1;
+        }
+        if i > start {
+            if let Ok(v) = text[start..i].parse::<f64>() {
+                if unit.is_empty() {
+                    found = Some(v);
+                } else if text[i..].starts_with(unit) {
+                    return Some(v);
+                }
+            }
+        } else {
+            i += 1;
+        }
+    }
+    found
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+/// Runs `program` with `args` (and `env`), returning its standard output; fails with the
+/// program's own message.
+fn output_of(program: &Path, args: &[&std::ffi::OsStr], env: &[(&str, &str)]) -> Result<String> {
+    let out = std::process::Command::new(program)
+        .args(args)
+        .envs(env.iter().copied())
+        .output()
+        .with_context(|| format!("running {}", program.display()))?;
+    anyhow::ensure!(
+        out.status.success(),
+        "{} failed: {}",
+        program.display(),
+        String::from_utf8_lossy(&out.stderr).trim()
+    );
+    Ok(String::from_utf8_lossy(&out.stdout).into_owned())
+}
+
+/// Measures, in one run, `rounds` alternating rounds of the C reference law and of the FMI 2.0
+/// FMU `fmu` through `fmu_period.c` (medians, their ratio), the fmpy loop of `dir` with `python`
+/// (if given) and the whole command `prnn-cosim sweep SWEEP --threads 1` (process start,
+/// unpacking and instantiation included) per period against it. Prints a table.
+pub fn anchors(
+    dir: &Path,
+    fmu: &Path,
+    sweep: &Path,
+    python: Option<&Path>,
+    rounds: usize,
+) -> Result<()> {
+    for f in ANCHOR_FILES {
+        anyhow::ensure!(
+            dir.join(f).is_file(),
+            "--anchors {}: no {f} there (the folder must hold {})",
+            dir.display(),
+            ANCHOR_FILES.join(", ")
+        );
+    }
+    let work = tempfile::Builder::new().prefix("anchors-").tempdir()?;
+    let cc = std::env::var_os("CC").unwrap_or_else(|| "cc".into());
+    let compile = |src: &str, exe: &str, libs: &[&str]| -> Result<std::path::PathBuf> {
+        let out = work.path().join(exe);
+        let status = std::process::Command::new(&cc)
+            .arg("-O2")
+            .arg("-o")
+            .arg(&out)
+            .arg(dir.join(src))
+            .args(libs)
+            .status()
+            .with_context(|| format!("running the C compiler {cc:?} on {src}"))?;
+        anyhow::ensure!(
+            status.success(),
+            "compiling {} failed",
+            dir.join(src).display()
+        );
+        Ok(out)
+    };
+    let reference = compile("ref_law.c", "ref_law", &["-lm"])?;
+    let harness = compile("fmu_period.c", "fmu_period", &["-lm", "-ldl"])?;
+    let imported = Fmu::load(fmu)?;
+    anyhow::ensure!(
+        imported.version == crate::package::FmiVersion::V2,
+        "{}: the C harness drives an FMI 2.0 FMU",
+        fmu.display()
+    );
+    let unpacked = imported.unpacked_dir().as_os_str().to_owned();
+    let token = imported.token.clone();
+    let (mut c_ns, mut fmu_ns) = (Vec::new(), Vec::new());
+    for round in 0..rounds {
+        eprintln!("anchors: round {} of {rounds}", round + 1);
+        let text = output_of(&reference, &[], &[])?;
+        c_ns.push(number_in(&text, " ns").context("ref_law.c printed no ns figure")?);
+        let args = [unpacked.as_os_str(), std::ffi::OsStr::new(&token)];
+        let text = output_of(&harness, &args, &[("PERIODS", "5000000")])?;
+        fmu_ns.push(number_in(&text, " ns").context("fmu_period.c printed no ns figure")?);
+    }
+    let (c, f) = (median(c_ns.clone()), median(fmu_ns.clone()));
+    let spread = |v: &[f64]| {
+        let lo = v.iter().copied().fold(f64::INFINITY, f64::min);
+        let hi = v.iter().copied().fold(0.0, f64::max);
+        format!("{lo:.1}-{hi:.1}")
+    };
+    println!(
+        "anchors in {}, {rounds} alternating rounds, medians (range):",
+        dir.display()
+    );
+    println!(
+        "  C reference law (ref_law.c)                       {c:>8.1} ns per period ({})",
+        spread(&c_ns)
+    );
+    println!(
+        "  {} through the C ABI (fmu_period.c) {f:>8.1} ns per period ({}): {:.2}x the C law",
+        fmu.file_name()
+            .map_or_else(String::new, |n| n.to_string_lossy().into_owned()),
+        spread(&fmu_ns),
+        f / c
+    );
+    // The whole sweep command, as a user runs it.
+    let out_dir = work.path().join("sweep");
+    let exe = std::env::current_exe()?;
+    let start = Instant::now();
+    output_of(
+        &exe,
+        &[
+            "sweep".as_ref(),
+            sweep.as_os_str(),
+            "--threads".as_ref(),
+            "1".as_ref(),
+            "--fmu".as_ref(),
+            fmu.as_os_str(),
+            "--out".as_ref(),
+            out_dir.as_os_str(),
+        ],
+        &[],
+    )?;
+    let wall = start.elapsed().as_secs_f64();
+    let runs_csv = out_dir.join("runs.csv");
+    let mut reader = csv::Reader::from_path(&runs_csv)
+        .with_context(|| format!("reading {}", runs_csv.display()))?;
+    let k = reader
+        .headers()?
+        .iter()
+        .position(|c| c == "periods")
+        .context("runs.csv has no periods column")?;
+    let mut periods = 0.0;
+    for record in reader.records() {
+        let record = record?;
+        periods += record[k]
+            .parse::<f64>()
+            .with_context(|| format!("{}: periods = {:?}", runs_csv.display(), &record[k]))?;
+    }
+    let sweep_us = wall * 1e6 / periods;
+    println!(
+        "  prnn-cosim sweep {} --threads 1, whole command  {sweep_us:>8.3} us per period \
+         ({periods:.0} periods in {wall:.2} s)",
+        sweep.display()
+    );
+    if let Some(python) = python {
+        let text = output_of(
+            python,
+            &[dir.join("fmpy_loop.py").as_os_str(), fmu.as_os_str()],
+            &[],
+        )?;
+        let fmpy_us = number_in(&text, "").context("fmpy_loop.py printed no figure")?;
+        println!(
+            "  fmpy loop (fmpy_loop.py)                          {fmpy_us:>8.3} us per period: \
+             the sweep command is {:.0}x faster",
+            fmpy_us / sweep_us
+        );
+    }
+    Ok(())
+}
+
+/// The workspace venv's Python (`.venv/bin/python`), if it exists.
+pub fn default_python() -> Option<std::path::PathBuf> {
+    let p = crate::package::workspace_root().join(".venv/bin/python");
+    p.exists().then_some(p)
 }

@@ -173,6 +173,20 @@ pub enum UserCommand {
         /// Python with fmpy for the comparison (default: .venv/bin/python if present).
         #[arg(long)]
         python: Option<PathBuf>,
+        /// The packaged FMI 2.0 PrnnAbc FMU to measure (default: build and package it).
+        #[arg(long)]
+        fmu: Option<PathBuf>,
+        /// A folder with the performance anchors ref_law.c (a C period of the law),
+        /// fmu_period.c (the period through the FMU's C ABI) and fmpy_loop.py (an fmpy closed
+        /// loop): compiles and runs them alternately in this run and prints the ratios.
+        #[arg(long, value_name = "DIR")]
+        anchors: Option<PathBuf>,
+        /// With --anchors: the sweep whose whole command is timed on one thread.
+        #[arg(long, default_value = "sweeps/smoke.toml")]
+        anchor_sweep: PathBuf,
+        /// With --anchors: alternating rounds of the two C harnesses.
+        #[arg(long, default_value_t = 5)]
+        rounds: usize,
     },
 }
 
@@ -417,8 +431,24 @@ pub fn execute(command: UserCommand) -> Result<()> {
             println!("wrote {} ({} rows)", csv.display(), r.rows.len());
             Ok(())
         }
-        UserCommand::Bench { sweep, python } => {
-            crate::bench::run(&package::build_fmu()?, sweep.as_deref(), python.as_deref())
+        UserCommand::Bench {
+            sweep,
+            python,
+            fmu,
+            anchors,
+            anchor_sweep,
+            rounds,
+        } => {
+            let fmu = match fmu {
+                Some(f) => f,
+                None => package::build_fmu()?,
+            };
+            crate::bench::run(&fmu, sweep.as_deref(), python.as_deref())?;
+            if let Some(dir) = anchors {
+                let python = python.or_else(crate::bench::default_python);
+                crate::bench::anchors(&dir, &fmu, &anchor_sweep, python.as_deref(), rounds.max(1))?;
+            }
+            Ok(())
         }
     }
 }

@@ -390,6 +390,11 @@ pub struct Fmu {
 }
 
 impl Fmu {
+    /// The folder the FMU was unpacked into (it lives as long as the `Fmu`).
+    pub fn unpacked_dir(&self) -> &Path {
+        self.dir.path()
+    }
+
     /// Unzips `path` into a temporary folder, reads the model description and loads the binary
     /// of this platform. An FMU of a version or kind this importer cannot run (FMI 1.0, Model
     /// Exchange only) is refused with a one-line reason.

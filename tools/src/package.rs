@@ -134,12 +134,16 @@ pub fn build_fmu_version(version: FmiVersion) -> Result<PathBuf> {
     Ok(pack::<PrnnAbcModel>(&libs, "prnn_abc_fmu", version)?.0)
 }
 
+/// The cargo profile of the packaged libraries (the workspace's `Cargo.toml`: release with one
+/// codegen unit and fat LTO).
+pub const FMU_PROFILE: &str = "fmu-release";
+
 /// Builds the FMU libraries of every model with the feature of `version` only, in one cargo
 /// run (the dependencies are the same for both versions and built once); returns the folder
 /// that holds them. On x86-64 Linux this is `cargo zigbuild` for `x86_64-unknown-linux-gnu.2.17`
 /// (Zig links against glibc 2.17's symbols, so the libraries load on glibc 2.17 or newer) into
-/// `target/x86_64-unknown-linux-gnu/release`; elsewhere a plain `cargo build` into
-/// `target/release`.
+/// `target/x86_64-unknown-linux-gnu/fmu-release`; elsewhere a plain `cargo build` into
+/// `target/fmu-release`.
 pub fn build_libraries(version: FmiVersion) -> Result<PathBuf> {
     let portable = std::env::consts::OS == "linux" && std::env::consts::ARCH == "x86_64";
     let mut command = if portable {
@@ -161,7 +165,13 @@ pub fn build_libraries(version: FmiVersion) -> Result<PathBuf> {
         c.arg("build");
         c
     };
-    command.args(["--release", "--quiet", "--lib", "--no-default-features"]);
+    command.args([
+        "--profile",
+        FMU_PROFILE,
+        "--quiet",
+        "--lib",
+        "--no-default-features",
+    ]);
     let mut features = Vec::new();
     for (package, _) in FMU_CRATES {
         command.args(["-p", package]);
@@ -182,9 +192,9 @@ pub fn build_libraries(version: FmiVersion) -> Result<PathBuf> {
         bail!("building the FMU libraries (FMI {}) failed", version.name());
     }
     Ok(if portable {
-        target_dir().join(PORTABLE_TARGET).join("release")
+        target_dir().join(PORTABLE_TARGET).join(FMU_PROFILE)
     } else {
-        target_dir().join("release")
+        target_dir().join(FMU_PROFILE)
     })
 }
 

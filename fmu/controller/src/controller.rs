@@ -29,7 +29,7 @@ use crate::error::ParamError;
 use crate::model::{a_from_theta, b_from_theta, ModelParams, PoleState, Theta};
 use crate::prnn;
 use crate::qp::Qp;
-use crate::rls::{regressor, Rls, RlsParams};
+use crate::rls::{regressor_at, Rls, RlsParams};
 
 /// Where the estimator takes the angular acceleration `x2'` from (ERRATA B.6).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -353,8 +353,10 @@ impl Controller {
                 ),
                 AccelerationSource::Measured => (inputs.x2_dot, inputs.x1, inputs.x2),
             };
-            let pi = regressor(y, x1r, x2r, prev.u, g);
-            self.rls.update(y, &pi, x1r, prev.h);
+            // One sin_cos for both regressors (the same values as computing each on its own).
+            let (s, c) = x1r.sin_cos();
+            let pi = regressor_at(y, s, c, x2r, prev.u, g);
+            self.rls.update_at(y, &pi, c, prev.h);
         }
         self.previous = Some(Sample {
             x1: inputs.x1,

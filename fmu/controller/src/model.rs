@@ -117,16 +117,10 @@ impl ModelParams {
         (u + self.m * self.l * (x2_dot * c - x.x2 * x.x2 * s)) / self.total_mass()
     }
 
-    /// Time derivative of the full state for a force `u` in N and a disturbance `d` in rad/s^2.
+    /// Time derivative of the full state for a force `u` in N and a disturbance `d` in rad/s^2:
+    /// [`ModelParams::pole_acceleration`] and [`ModelParams::cart_acceleration`], to the bit.
     pub fn derivative(&self, x: &CartPoleState, u: f64, d: f64) -> CartPoleState {
-        let pole = PoleState { x1: x.x1, x2: x.x2 };
-        let x2_dot = self.pole_acceleration(pole, u, d);
-        CartPoleState {
-            x1: x.x2,
-            x2: x2_dot,
-            xc: x.vc,
-            vc: self.cart_acceleration(pole, x2_dot, u),
-        }
+        Dynamics::new(self).derivative(x, u, d)
     }
 
     /// Mechanical energy (kinetic plus potential, zero potential at the pivot height) in J.
@@ -155,6 +149,53 @@ impl ModelParams {
 pub fn a_from_theta(theta: &Theta, g: f64, x: PoleState) -> f64 {
     let (s, c) = x.x1.sin_cos();
     (g * theta[1] * s - theta[0] * x.x2 * x.x2 * s * c) / (4.0 / 3.0 - theta[0] * c * c)
+}
+
+/// The analytic model's derivative with its constant factors computed once (the regression
+/// parameters, `m l`, the total mass) and one `sin_cos` per evaluation, for integrators that
+/// evaluate it many times per step. It performs the same floating-point operations in the same
+/// order as [`ModelParams::pole_acceleration`] and [`ModelParams::cart_acceleration`], so the
+/// results are the same to the bit.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Dynamics {
+    /// Gravitational acceleration in m/s^2.
+    g: f64,
+    /// The regression parameters of the model (eq. 36).
+    theta: Theta,
+    /// `m l` in kg m.
+    ml: f64,
+    /// `m_c + m` in kg.
+    total_mass: f64,
+}
+
+impl Dynamics {
+    /// The factors of `params`.
+    pub fn new(params: &ModelParams) -> Self {
+        Self {
+            g: params.g,
+            theta: params.theta(),
+            ml: params.m * params.l,
+            total_mass: params.total_mass(),
+        }
+    }
+
+    /// Time derivative of the full state for a force `u` in N and a disturbance `d` in rad/s^2.
+    #[inline]
+    pub fn derivative(&self, x: &CartPoleState, u: f64, d: f64) -> CartPoleState {
+        let th = &self.theta;
+        let (s, c) = x.x1.sin_cos();
+        // a_from_theta and b_from_theta with their common denominator.
+        let den = 4.0 / 3.0 - th[0] * c * c;
+        let a = (self.g * th[1] * s - th[0] * x.x2 * x.x2 * s * c) / den;
+        let b = th[2] * c / den;
+        let x2_dot = a + b * u + d;
+        CartPoleState {
+            x1: x.x2,
+            x2: x2_dot,
+            xc: x.vc,
+            vc: (u + self.ml * (x2_dot * c - x.x2 * x.x2 * s)) / self.total_mass,
+        }
+    }
 }
 
 /// Input gain `B` from regression parameters (ERRATA B.8):

@@ -1,7 +1,7 @@
 //! The plant interface shared by the analytic model and the rigid-body plants, and the analytic
 //! plant itself (RK4 with the force held over the step).
 
-use crate::model::{CartPoleState, ModelParams, PoleState};
+use crate::model::{CartPoleState, Dynamics, ModelParams, PoleState};
 
 /// A cart-pole plant that a co-simulation master or a test can drive.
 ///
@@ -109,9 +109,9 @@ impl Plant for AnalyticPlant {
 
     fn step(&mut self, h: f64) {
         let dt = h / f64::from(self.substeps);
-        let (params, u, d) = (self.params, self.u, self.d);
+        let (dynamics, u, d) = (Dynamics::new(&self.params), self.u, self.d);
         for _ in 0..self.substeps {
-            self.state = rk4_step(|x| params.derivative(x, u, d), &self.state, dt);
+            self.state = rk4_step(|x| dynamics.derivative(x, u, d), &self.state, dt);
         }
     }
 

@@ -160,6 +160,12 @@ impl RlsParams {
 /// `(x1, x2)` (rad, rad/s), force `u` (N) and gravity `g` (m/s^2).
 pub fn regressor(y: f64, x1: f64, x2: f64, u: f64, g: f64) -> Vector3<f64> {
     let (s, c) = x1.sin_cos();
+    regressor_at(y, s, c, x2, u, g)
+}
+
+/// [`regressor`] for an angle given by its sine `s` and cosine `c`.
+#[inline]
+pub fn regressor_at(y: f64, s: f64, c: f64, x2: f64, u: f64, g: f64) -> Vector3<f64> {
     Vector3::new(
         0.75 * (y * c * c - x2 * x2 * c * s),
         0.75 * g * s,
@@ -170,7 +176,12 @@ pub fn regressor(y: f64, x1: f64, x2: f64, u: f64, g: f64) -> Vector3<f64> {
 /// The regressor of the disturbance, `pi_d = 1 - 3/4 theta1 cos^2 x1` (dimensionless), for the
 /// estimate `theta1` of `m/(mc+m)` and the angle `x1` (rad) of the regressor `Pi`.
 pub fn disturbance_regressor(theta1: f64, x1: f64) -> f64 {
-    let c = x1.cos();
+    disturbance_regressor_at(theta1, x1.cos())
+}
+
+/// [`disturbance_regressor`] for an angle given by its cosine `c`.
+#[inline]
+pub fn disturbance_regressor_at(theta1: f64, c: f64) -> f64 {
     1.0 - 0.75 * theta1 * c * c
 }
 
@@ -218,47 +229,203 @@ impl Rls {
     /// which `pi` was evaluated and the length `h` (s) of the step the sample covers. Returns the
     /// prediction error before the update. Non-finite data leave the estimator unchanged.
     pub fn update(&mut self, y: f64, pi: &Vector3<f64>, x1: f64, h: f64) -> f64 {
-        let mode = self.params.mode;
-        let pi_d = disturbance_regressor(self.theta[0], x1);
+        self.update_at(y, pi, x1.cos(), h)
+    }
+
+    /// [`Rls::update`] for an angle given by its cosine `cos_x1` (the regressor's, computed
+    /// once for both).
+    ///
+    /// The update (eq. 37-39 with ERRATA 15, bounded in the robust modes) runs on the adapted
+    /// rows and columns only: the others are zero, so every term they contribute to the 4x4
+    /// products is an exact zero, and leaving them out gives the same bits in the same order of
+    /// operations (the test `the_adapted_block_update_equals_the_full_one_to_the_bit` runs both).
+    pub fn update_at(&mut self, y: f64, pi: &Vector3<f64>, cos_x1: f64, h: f64) -> f64 {
+        let pi_d = disturbance_regressor_at(self.theta[0], cos_x1);
         let error = y - pi.dot(&self.theta) - pi_d * self.d_hat;
-        if mode == RlsMode::Off || !error.is_finite() {
+        if !error.is_finite() {
             return error;
         }
+        // The indices of [theta-hat; d-hat] each mode adapts: the rows and columns of the
+        // covariance that are not structurally zero.
+        match self.params.mode {
+            RlsMode::Off => {}
+            RlsMode::Paper => self.update_block([0, 1, 2], pi, pi_d, error, h),
+            RlsMode::Robust => self.update_block([1, 2], pi, pi_d, error, h),
+            RlsMode::Disturbance => self.update_block([1, 2, 3], pi, pi_d, error, h),
+        }
+        error
+    }
+
+    /// The update of [`Rls::update_at`] on the adapted indices `idx`, for prediction `error`.
+    #[inline(always)]
+    fn update_block<const N: usize>(
+        &mut self,
+        idx: [usize; N],
+        pi: &Vector3<f64>,
+        pi_d: f64,
+        error: f64,
+        h: f64,
+    ) {
+        let mode = self.params.mode;
         let mut prior = self.cov;
         if mode == RlsMode::Disturbance {
             prior[(3, 3)] += self.params.disturbance_drift * h;
         }
-        let phi = Vector4::new(pi[0], pi[1], pi[2], pi_d);
+        let phi = [pi[0], pi[1], pi[2], pi_d];
         let mu = self.params.forgetting;
-        let m_pi = prior * phi;
-        let denom = mu + phi.dot(&m_pi);
-        if !(denom.is_finite() && denom > 0.0) {
-            return error;
+        let mut m_pi = [0.0; 4];
+        for i in idx {
+            let mut acc = 0.0;
+            for j in idx {
+                acc += prior[(i, j)] * phi[j];
+            }
+            m_pi[i] = acc;
         }
-        let gain = m_pi / denom;
-        let z = Vector4::new(self.theta[0], self.theta[1], self.theta[2], self.d_hat);
-        let z = z + gain * error;
+        // phi . m_pi associated as nalgebra's 4-vector dot, (0 + 2) + (1 + 3); the zeros of the
+        // rows that are not adapted keep the bits of the full product.
+        let p: [f64; 4] = std::array::from_fn(|k| phi[k] * m_pi[k]);
+        let denom = mu + ((p[0] + p[2]) + (p[1] + p[3]));
+        if !(denom.is_finite() && denom > 0.0) {
+            return;
+        }
+        let mut z = [self.theta[0], self.theta[1], self.theta[2], self.d_hat];
+        let mut gain = [0.0; 4];
+        for i in idx {
+            gain[i] = m_pi[i] / denom;
+            z[i] += gain[i] * error;
+        }
         let mut theta = Theta::new(z[0], z[1], z[2]);
         let d_hat = z[3];
-        let mut cov = (prior - gain * m_pi.transpose()) / mu;
-        cov = 0.5 * (cov + cov.transpose());
+        let mut cov = Matrix4::zeros();
+        for i in idx {
+            for j in idx {
+                cov[(i, j)] = (prior[(i, j)] - gain[i] * m_pi[j]) / mu;
+            }
+        }
+        let mut symmetric = Matrix4::zeros();
+        for i in idx {
+            for j in idx {
+                symmetric[(i, j)] = 0.5 * (cov[(i, j)] + cov[(j, i)]);
+            }
+        }
+        let mut cov = symmetric;
         if mode.projects() {
             let p = &self.params;
             theta[1] = theta[1].clamp(p.theta2_min, p.theta2_max);
             theta[2] = theta[2].clamp(p.theta3_min, p.theta3_max);
-            let trace = cov.trace();
+            let mut trace = 0.0;
+            for i in idx {
+                trace += cov[(i, i)];
+            }
             if trace > self.max_trace() {
-                cov *= self.max_trace() / trace;
+                let scale = self.max_trace() / trace;
+                for i in idx {
+                    for j in idx {
+                        cov[(i, j)] *= scale;
+                    }
+                }
             }
         }
-        if theta.iter().all(|v| v.is_finite())
-            && d_hat.is_finite()
-            && cov.iter().all(|v| v.is_finite())
-        {
+        let finite = idx
+            .iter()
+            .all(|&i| idx.iter().all(|&j| cov[(i, j)].is_finite()));
+        if theta.iter().all(|v| v.is_finite()) && d_hat.is_finite() && finite {
             self.theta = theta;
             self.d_hat = d_hat;
             self.cov = cov;
         }
-        error
+    }
+}
+
+#[cfg(test)]
+mod full_update {
+    use super::*;
+
+    impl Rls {
+        /// The update as full 4x4 products (the form of eq. 37-39), for the bit-for-bit test.
+        fn update_full(&mut self, y: f64, pi: &Vector3<f64>, cos_x1: f64, h: f64) -> f64 {
+            let mode = self.params.mode;
+            let pi_d = disturbance_regressor_at(self.theta[0], cos_x1);
+            let error = y - pi.dot(&self.theta) - pi_d * self.d_hat;
+            if mode == RlsMode::Off || !error.is_finite() {
+                return error;
+            }
+            let mut prior = self.cov;
+            if mode == RlsMode::Disturbance {
+                prior[(3, 3)] += self.params.disturbance_drift * h;
+            }
+            let phi = Vector4::new(pi[0], pi[1], pi[2], pi_d);
+            let mu = self.params.forgetting;
+            let m_pi = prior * phi;
+            let denom = mu + phi.dot(&m_pi);
+            if !(denom.is_finite() && denom > 0.0) {
+                return error;
+            }
+            let gain = m_pi / denom;
+            let z = Vector4::new(self.theta[0], self.theta[1], self.theta[2], self.d_hat);
+            let z = z + gain * error;
+            let mut theta = Theta::new(z[0], z[1], z[2]);
+            let d_hat = z[3];
+            let mut cov = (prior - gain * m_pi.transpose()) / mu;
+            cov = 0.5 * (cov + cov.transpose());
+            if mode.projects() {
+                let p = &self.params;
+                theta[1] = theta[1].clamp(p.theta2_min, p.theta2_max);
+                theta[2] = theta[2].clamp(p.theta3_min, p.theta3_max);
+                let trace = cov.trace();
+                if trace > self.max_trace() {
+                    cov *= self.max_trace() / trace;
+                }
+            }
+            if theta.iter().all(|v| v.is_finite())
+                && d_hat.is_finite()
+                && cov.iter().all(|v| v.is_finite())
+            {
+                self.theta = theta;
+                self.d_hat = d_hat;
+                self.cov = cov;
+            }
+            error
+        }
+    }
+
+    #[test]
+    fn the_adapted_block_update_equals_the_full_one_to_the_bit() {
+        for mode in [RlsMode::Paper, RlsMode::Robust, RlsMode::Disturbance] {
+            let params = RlsParams {
+                mode,
+                ..RlsParams::default()
+            };
+            let theta0 = Theta::new(0.1 / 1.1, 2.0, 1.0 / (0.5 * 1.1));
+            let (mut fast, mut full) = (Rls::new(params, theta0), Rls::new(params, theta0));
+            for k in 0..20_000 {
+                let t = f64::from(k) * 1e-3;
+                let x1 = 0.4 * (3.0 * t).sin();
+                let (s, c) = x1.sin_cos();
+                let y = 2.0 * (5.0 * t).cos() + 0.3 * (17.0 * t).sin();
+                let u = 8.0 * (2.0 * t).sin();
+                let pi = regressor_at(y, s, c, 0.7 * (3.0 * t).cos(), u, 9.81);
+                let a = fast.update_at(y, &pi, c, 1e-3);
+                let b = full.update_full(y, &pi, c, 1e-3);
+                assert_eq!(a.to_bits(), b.to_bits(), "{mode:?} error at {k}");
+                for i in 0..3 {
+                    assert_eq!(
+                        fast.theta[i].to_bits(),
+                        full.theta[i].to_bits(),
+                        "{mode:?} {k}"
+                    );
+                }
+                assert_eq!(fast.d_hat, full.d_hat, "{mode:?} {k}");
+                for (x, y) in fast.cov.iter().zip(full.cov.iter()) {
+                    // Equal values; a structural zero may differ in its sign.
+                    assert!(
+                        x.to_bits() == y.to_bits() || (*x == 0.0 && *y == 0.0),
+                        "{mode:?} {k}: {x:e} vs {y:e}\n{}\n{}",
+                        fast.cov,
+                        full.cov
+                    );
+                }
+            }
+        }
     }
 }

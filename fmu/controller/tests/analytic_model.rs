@@ -128,3 +128,39 @@ fn upright_is_an_equilibrium_and_a_constant_force_accelerates_the_cart() {
     let expected = (4.0 / 3.0) / ((4.0 / 3.0) * (p.m_c + p.m) - p.m);
     assert!((der.vc - expected).abs() < 1e-12);
 }
+
+#[test]
+fn the_fused_derivative_equals_the_separate_terms_to_the_bit() {
+    // Dynamics (what the RK4 plant evaluates) against pole_acceleration and cart_acceleration,
+    // which compute A, B and the cart's momentum balance each on its own, over many states,
+    // forces, disturbances and models (a deterministic sweep, no random seed to pass).
+    let models = [
+        ModelParams::default(),
+        ModelParams {
+            m_c: 2.5,
+            m: 0.3,
+            l: 0.9,
+            ..ModelParams::default()
+        },
+    ];
+    for p in &models {
+        let fused = prnn_abc::model::Dynamics::new(p);
+        for i in 0..2000 {
+            let k = f64::from(i);
+            let x = CartPoleState {
+                x1: (k * 0.37).sin() * 3.5,
+                x2: (k * 0.11).cos() * 8.0,
+                xc: k * 1e-3,
+                vc: (k * 0.05).sin(),
+            };
+            let (u, d) = ((k * 0.7).sin() * 30.0, (k * 0.3).cos() * 2.0);
+            let pole = PoleState { x1: x.x1, x2: x.x2 };
+            let x2_dot = p.pole_acceleration(pole, u, d);
+            let vc_dot = p.cart_acceleration(pole, x2_dot, u);
+            let der = fused.derivative(&x, u, d);
+            assert_eq!(der.x2.to_bits(), x2_dot.to_bits(), "x2' at {x:?}");
+            assert_eq!(der.vc.to_bits(), vc_dot.to_bits(), "vc' at {x:?}");
+            assert_eq!((der.x1, der.xc), (x.x2, x.vc));
+        }
+    }
+}

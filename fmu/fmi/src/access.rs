@@ -6,13 +6,21 @@
 use crate::instance::{Instance, State, Version};
 use crate::model::{Causality, CoSimModel, ModelError, VarType, Variability, Variable};
 
+/// The variable types one getter or setter serves.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Serves {
+    Real,
+    Integer,
+    Enumeration,
+    Integral,
+}
+
 /// Which variables a getter or setter of a version serves, and its name for messages.
 #[derive(Debug, Clone, Copy)]
 pub struct Access {
     /// The type name in messages, e.g. "Real" or "Int64".
     pub label: &'static str,
-    /// Whether a variable of this type is served.
-    pub accepts: fn(VarType) -> bool,
+    serves: Serves,
 }
 
 impl Access {
@@ -20,30 +28,55 @@ impl Access {
     pub const fn real(label: &'static str) -> Self {
         Self {
             label,
-            accepts: |t| matches!(t, VarType::Real),
+            serves: Serves::Real,
         }
     }
     /// Integer variables only (FMI 3.0 Int32).
     pub const fn integer(label: &'static str) -> Self {
         Self {
             label,
-            accepts: |t| matches!(t, VarType::Integer),
+            serves: Serves::Integer,
         }
     }
     /// Enumeration variables only (FMI 3.0 Int64).
     pub const fn enumeration(label: &'static str) -> Self {
         Self {
             label,
-            accepts: |t| matches!(t, VarType::Enumeration(_)),
+            serves: Serves::Enumeration,
         }
     }
     /// Integer and Enumeration variables (FMI 2.0 Integer).
     pub const fn integral(label: &'static str) -> Self {
         Self {
             label,
-            accepts: VarType::is_integral,
+            serves: Serves::Integral,
         }
     }
+
+    /// Whether a variable of type `t` is served.
+    #[inline]
+    pub fn accepts(self, t: VarType) -> bool {
+        match self.serves {
+            Serves::Real => matches!(t, VarType::Real),
+            Serves::Integer => matches!(t, VarType::Integer),
+            Serves::Enumeration => matches!(t, VarType::Enumeration(_)),
+            Serves::Integral => t.is_integral(),
+        }
+    }
+}
+
+/// The table row of value reference `vr` if `access` serves its type.
+#[inline]
+fn lookup_row<M: CoSimModel>(vr: u32, access: Access) -> Result<usize, ModelError> {
+    M::statics()
+        .row(vr)
+        .filter(|&i| access.accepts(M::variables()[i].var_type))
+        .ok_or_else(|| {
+            ModelError(format!(
+                "unknown value reference {vr} for type {}",
+                access.label
+            ))
+        })
 }
 
 #[inline]
@@ -51,16 +84,7 @@ fn lookup<M: CoSimModel>(
     vr: u32,
     access: Access,
 ) -> Result<&'static Variable<M::Access>, ModelError> {
-    M::statics()
-        .row(vr)
-        .map(|i| &M::variables()[i])
-        .filter(|v| (access.accepts)(v.var_type))
-        .ok_or_else(|| {
-            ModelError(format!(
-                "unknown value reference {vr} for type {}",
-                access.label
-            ))
-        })
+    lookup_row::<M>(vr, access).map(|i| &M::variables()[i])
 }
 
 /// Whether `var` has a value in `state`. Before initialization (FMI 3.0's Instantiated, where
@@ -141,7 +165,9 @@ fn check_settable<A>(var: &Variable<A>, state: State) -> Result<(), ModelError> 
     }
 }
 
-/// Checks a value against the row's inclusive `[min, max]`.
+/// Checks a value against the row's inclusive `[min, max]` (the common case, in range, inline;
+/// the message out of line).
+#[inline]
 fn check_range<A>(
     var: &Variable<A>,
     value: f64,
@@ -150,15 +176,21 @@ fn check_range<A>(
     let below = var.min.is_some_and(|min| value < min);
     let above = var.max.is_some_and(|max| value > max);
     if below || above {
-        let fmt = |b: Option<f64>| b.map_or_else(|| "-".to_string(), |b| format!("{b:e}"));
-        return Err(ModelError(format!(
-            "invalid parameter {} = {shown}: must be in [{}, {}]",
-            var.name,
-            fmt(var.min),
-            fmt(var.max)
-        )));
+        return Err(out_of_range(var, shown));
     }
     Ok(())
+}
+
+#[cold]
+#[inline(never)]
+fn out_of_range<A>(var: &Variable<A>, shown: &dyn std::fmt::Display) -> ModelError {
+    let fmt = |b: Option<f64>| b.map_or_else(|| "-".to_string(), |b| format!("{b:e}"));
+    ModelError(format!(
+        "invalid parameter {} = {shown}: must be in [{}, {}]",
+        var.name,
+        fmt(var.min),
+        fmt(var.max)
+    ))
 }
 
 /// Checks a Real value for `var`: finite and within the row's range.
@@ -197,6 +229,41 @@ pub fn check_integer<A>(var: &Variable<A>, value: i64) -> Result<i32, ModelError
         .map_err(|_| ModelError(format!("{} = {value} is out of the Int32 range", var.name)))
 }
 
+/// Sets a batch of Real values (FMI 2.0 Real, FMI 3.0 Float64). A batch of finite values for
+/// Real inputs without a declared range, the batch of every communication point, is written at
+/// once (an input may be set in every state a setter is allowed in, so nothing else is to be
+/// checked); any other batch goes through [`set_batch`], which checks each value against the
+/// table and names the one it rejects.
+#[inline]
+pub fn set_reals<M: CoSimModel, V: Version>(
+    inst: &mut Instance<M, V>,
+    vrs: &[u32],
+    values: &[f64],
+    access: Access,
+) -> Result<(), ModelError> {
+    let statics = M::statics();
+    let plain = vrs.len() <= 64
+        && vrs
+            .iter()
+            .zip(values)
+            .all(|(&vr, v)| v.is_finite() && statics.real_input_row(vr).is_some());
+    if !plain {
+        return set_batch(inst, vrs, values, access, check_real, M::set_real);
+    }
+    let vars = M::variables();
+    let initialized = inst.current.state.initialized();
+    for (&vr, &value) in vrs.iter().zip(values) {
+        // Every value reference was found above.
+        if let Some(row) = statics.real_input_row(vr) {
+            inst.current.model.set_real(&vars[row], value);
+            if !initialized {
+                inst.set_since_instantiation[row] = true;
+            }
+        }
+    }
+    Ok(())
+}
+
 /// Sets a batch: every value is checked first (nothing is written if one fails); inputs are then
 /// written in place, and a batch that changes parameters after initialization is applied to a
 /// copy of the model that is committed only if [`CoSimModel::validate_tunable`] accepts it.
@@ -209,33 +276,45 @@ pub fn set_batch<M: CoSimModel, V: Version, T: Copy>(
     mut write: impl FnMut(&mut M, &Variable<M::Access>, T),
 ) -> Result<(), ModelError> {
     let state = inst.current.state;
+    let vars = M::variables();
+    // Each value reference is looked up once; the rows are kept for the writes (on the stack
+    // for the usual batch of a few values).
+    let mut few = [0u16; 16];
+    let mut many = Vec::new();
+    let rows: &mut [u16] = if vrs.len() <= few.len() {
+        &mut few[..vrs.len()]
+    } else {
+        many.resize(vrs.len(), 0);
+        &mut many
+    };
     let mut parameter_changed = false;
-    for (&vr, &value) in vrs.iter().zip(values) {
-        let var = lookup::<M>(vr, access)?;
+    for ((&vr, &value), row) in vrs.iter().zip(values).zip(rows.iter_mut()) {
+        let i = lookup_row::<M>(vr, access)?;
+        let var = &vars[i];
         check_settable(var, state)?;
         check(var, value)?;
         parameter_changed |= var.causality == Causality::Parameter;
+        // The table has fewer than u16::MAX rows (ModelStatics indexes them with u16).
+        *row = i as u16;
     }
-    // Every value reference was found above, so the lookups below cannot fail.
-    let vars = M::variables();
-    let statics = M::statics();
+    let rows = &*rows;
     if parameter_changed && state.initialized() {
         let mut model = inst.current.model.clone();
-        for (&vr, &value) in vrs.iter().zip(values) {
-            write(&mut model, lookup::<M>(vr, access)?, value);
+        for (&row, &value) in rows.iter().zip(values) {
+            write(&mut model, &vars[usize::from(row)], value);
         }
         model.validate_tunable(&|name| {
-            vrs.iter()
-                .any(|&vr| statics.row(vr).is_some_and(|i| vars[i].name == name))
+            rows.iter().any(|&row| vars[usize::from(row)].name == name)
         })?;
         inst.current.model = model;
     } else {
-        for (&vr, &value) in vrs.iter().zip(values) {
-            let var = lookup::<M>(vr, access)?;
-            write(&mut inst.current.model, var, value);
-            if !state.initialized() {
-                // Before initialization: remembered for the checks at its end.
-                inst.set_since_instantiation[M::row_of(var)] = true;
+        for (&row, &value) in rows.iter().zip(values) {
+            write(&mut inst.current.model, &vars[usize::from(row)], value);
+        }
+        if !state.initialized() {
+            // Before initialization: remembered for the checks at its end.
+            for &row in rows {
+                inst.set_since_instantiation[usize::from(row)] = true;
             }
         }
     }

@@ -191,6 +191,9 @@ pub struct ModelStatics {
     pub guid: String,
     /// Table row of each value reference (`u16::MAX` where there is none).
     index: Vec<u16>,
+    /// Table row of each value reference that is a Real input without a declared range
+    /// (`u16::MAX` for every other): the fast path of a batch of input writes.
+    real_inputs: Vec<u16>,
 }
 
 impl ModelStatics {
@@ -209,9 +212,26 @@ impl ModelStatics {
             );
             index[v.vr as usize] = i as u16;
         }
+        let mut real_inputs = vec![u16::MAX; len];
+        for (i, v) in vars.iter().enumerate() {
+            let plain = v.min.is_none() && v.max.is_none();
+            if v.causality == Causality::Input && v.var_type == VarType::Real && plain {
+                real_inputs[v.vr as usize] = i as u16;
+            }
+        }
         Self {
             guid: compute_guid::<M>(),
             index,
+            real_inputs,
+        }
+    }
+
+    /// The table row of value reference `vr` if it is a Real input without a declared range.
+    #[inline]
+    pub fn real_input_row(&self, vr: u32) -> Option<usize> {
+        match self.real_inputs.get(vr as usize) {
+            Some(&i) if i != u16::MAX => Some(i as usize),
+            _ => None,
         }
     }
 

@@ -277,7 +277,7 @@ pub unsafe fn fmi2SetReal<M: CoSimModel>(
     run::<M>(c, Func::SetReal, |inst| {
         let vrs = unsafe { c_slice(vr, n, "vr") }?;
         let values = unsafe { c_slice(value, n, "value") }?;
-        access::set_batch(inst, vrs, values, REAL, access::check_real, M::set_real)?;
+        access::set_reals(inst, vrs, values, REAL)?;
         Ok(Status::Ok)
     })
 }

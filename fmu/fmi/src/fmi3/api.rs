@@ -361,7 +361,7 @@ pub unsafe fn fmi3SetFloat64<M: CoSimModel>(
         check_sizes(n_vr, n_values)?;
         let vrs = unsafe { c_slice(vr, n_vr, "valueReferences") }?;
         let values = unsafe { c_slice(values, n_values, "values") }?;
-        access::set_batch(inst, vrs, values, FLOAT64, access::check_real, M::set_real)?;
+        access::set_reals(inst, vrs, values, FLOAT64)?;
         Ok(Status::Ok)
     })
 }
