@@ -153,3 +153,48 @@ def test_ecos(plant, tmp_path_factory):
     np.testing.assert_allclose(x1, m["plant.x1"], rtol=0, atol=TOL[plant])
     np.testing.assert_allclose(x2, m["plant.x2"], rtol=0, atol=TOL[plant])
     assert np.all(np.abs(np.array(x1)[m["time"] >= 5.0]) < 0.01)
+
+
+def mutated_ssp(tmp_path, plant, replace):
+    """A copy of the shipped SSP file with its SystemStructure.ssd edited by `replace`."""
+    import zipfile
+    src, dst = ssp_path(plant), tmp_path / f"Edited-{plant}.ssp"
+    with zipfile.ZipFile(src) as zin, zipfile.ZipFile(dst, "w", zipfile.ZIP_DEFLATED) as zout:
+        for item in zin.infolist():
+            data = zin.read(item.filename)
+            if item.filename == "SystemStructure.ssd":
+                text = data.decode()
+                edited = replace(text)
+                assert edited != text
+                data = edited.encode()
+            zout.writestr(item, data)
+    return dst
+
+
+X2 = ('<ssd:Connection startElement="plant" startConnector="x2" endElement="controller" '
+      'endConnector="x2"/>')
+
+
+@pytest.mark.parametrize("edit, words", [
+    # Two sources for one input.
+    (lambda t: t.replace(X2, X2 + X2.replace('startConnector="x2"', 'startConnector="x1"')),
+     ["controller.x2 <- plant.x2 and plant.x1", "one source"]),
+    # A reversed connection: from the controller's input to the plant's output.
+    (lambda t: t.replace(X2, '<ssd:Connection startElement="controller" startConnector="x1" '
+                             'endElement="plant" endConnector="x2"/>'),
+     ["connection plant.x2 <- controller.x1", "controller.x1 is an input, not an output"]),
+    # A connector the FMU does not have.
+    (lambda t: t.replace(X2, X2.replace('endConnector="x2"', 'endConnector="x9"')),
+     ["connection controller.x9 <- plant.x2", "controller has no variable x9"]),
+])
+def test_a_broken_connection_is_refused_before_anything_runs(tmp_path, edit, words):
+    ssp = mutated_ssp(tmp_path, "CartPole", edit)
+    out = tmp_path / "out"
+    r = subprocess.run([str(MASTER), "ssp", str(ssp), "--out", str(out)], capture_output=True,
+                       text=True)
+    assert r.returncode != 0
+    message = r.stderr.strip()
+    assert len(message.splitlines()) == 1, message
+    for w in words:
+        assert w in message, message
+    assert not out.exists()

@@ -59,6 +59,13 @@ pub enum UserCommand {
         /// the plant settings the FMU has are its start values (CSV NAME-fmu-MODEL.csv).
         #[arg(long, value_name = "FILE")]
         plant_fmu: Option<PathBuf>,
+        /// A run whose pole falls (|x1| reaches pi/2) is a failure (exit status 1) unless this
+        /// is given (for studies of where the controller loses the pole).
+        #[arg(long)]
+        allow_fall: bool,
+        /// Print the figures as JSON (one object per plant) instead of a table.
+        #[arg(long)]
+        json: bool,
     },
     /// Runs an SSP 1.0 file (FMI 2.0 or 3.0 components, their connections and parameter
     /// bindings) with a fixed-step Jacobi scheme: at each communication point every connected
@@ -250,6 +257,8 @@ pub fn execute(command: UserCommand) -> Result<()> {
             log,
             controller,
             plant_fmu,
+            allow_fall,
+            json,
         } => {
             let sc = Scenario::load(&scenario)?;
             let starts = parse_starts(&starts)?;
@@ -289,27 +298,33 @@ pub fn execute(command: UserCommand) -> Result<()> {
                 )?;
                 let csv = out.join(format!("{name}-fmu-{}.csv", plant_fmu.model_name));
                 output::write_csv(&csv, &r.columns, &r.rows)?;
-                println!(
-                    "{} (plant FMU {}): {:?}",
-                    name, plant_fmu.model_name, r.metrics
-                );
-                println!("  wrote {}", csv.display());
-                return Ok(());
+                let label = format!("plant FMU {}", plant_fmu.model_name);
+                report_runs(&name, &[(label, &r)], json)?;
+                eprintln!("wrote {}", csv.display());
+                return fail_on_fall(&name, &[(plant_fmu.model_name.clone(), &r)], allow_fall);
             }
             let mut runs = Vec::new();
+            let mut written = Vec::new();
             for kind in plants {
                 let r = run::run_scenario(&fmu, &sc, &name, kind, &starts, log)?;
                 let csv = out.join(format!("{name}-{}.csv", kind.name()));
                 output::write_csv(&csv, &r.columns, &r.rows)?;
-                println!("{} ({}): {:?}", name, kind.name(), r.metrics);
-                println!("  wrote {}", csv.display());
+                written.push(csv);
                 runs.push(r);
             }
             let refs: Vec<_> = runs.iter().collect();
             let png = out.join(format!("{name}.png"));
             output::plot(&png, &name, &refs)?;
-            println!("  wrote {}", png.display());
-            Ok(())
+            written.push(png);
+            let labelled: Vec<(String, &run::RunResult)> = runs
+                .iter()
+                .map(|r| (r.plant.name().to_string(), r))
+                .collect();
+            report_runs(&name, &labelled, json)?;
+            for f in &written {
+                eprintln!("wrote {}", f.display());
+            }
+            fail_on_fall(&name, &labelled, allow_fall)
         }
         UserCommand::OpenLoop {
             fmu,
@@ -451,6 +466,86 @@ pub fn execute(command: UserCommand) -> Result<()> {
             Ok(())
         }
     }
+}
+
+/// The first communication point at which the pole of `r` has fallen (|x1| reached pi/2, or the
+/// state is no longer finite), in s.
+pub fn fall_time(r: &run::RunResult) -> Option<f64> {
+    let t = r.column("time")?;
+    let x1 = r.column("plant.x1")?;
+    t.iter()
+        .zip(&x1)
+        .find(|(_, x)| !x.is_finite() || x.abs() >= crate::evaluate::FALL_ANGLE)
+        .map(|(t, _)| *t)
+}
+
+/// Prints the figures of the runs of scenario `name`, one row per (label, run): a table, or
+/// with `json` one JSON object per run.
+fn report_runs(name: &str, runs: &[(String, &run::RunResult)], json: bool) -> Result<()> {
+    if json {
+        let objects: Vec<_> = runs
+            .iter()
+            .map(|(label, r)| {
+                serde_json::json!({
+                    "scenario": name,
+                    "plant": label,
+                    "fell_at_s": fall_time(r),
+                    "metrics": r.metrics,
+                })
+            })
+            .collect();
+        println!("{}", serde_json::to_string_pretty(&objects)?);
+        return Ok(());
+    }
+    println!(
+        "{:<20} {:<22} {:>9} {:>10} {:>9} {:>10} {:>11} {:>10} {:>11} {:>9}  result",
+        "scenario",
+        "plant",
+        "settle/s",
+        "overshoot%",
+        "max|u|/N",
+        "outside/s",
+        "rms>5s/rad",
+        "int u^2",
+        "est. err %",
+        "max|x1|"
+    );
+    for (label, r) in runs {
+        let m = &r.metrics;
+        let result = match fall_time(r) {
+            Some(t) => format!("FELL at t = {t} s"),
+            None => "balanced".to_string(),
+        };
+        println!(
+            "{:<20} {:<22} {:>9.3} {:>10.3} {:>9.2} {:>10.3} {:>11.2e} {:>10.2} {:>11.2} {:>9.3}  {result}",
+            name,
+            label,
+            m.settling_time,
+            m.overshoot_percent,
+            m.max_abs_u,
+            m.time_outside_bound,
+            m.rms_error_after_5s,
+            m.integral_u2,
+            m.final_estimate_error_percent,
+            m.max_abs_x1
+        );
+    }
+    Ok(())
+}
+
+/// Fails, naming the scenario, the plant and the time, if a pole fell and `allow_fall` is off.
+fn fail_on_fall(name: &str, runs: &[(String, &run::RunResult)], allow_fall: bool) -> Result<()> {
+    let fallen: Vec<String> = runs
+        .iter()
+        .filter_map(|(label, r)| fall_time(r).map(|t| format!("{label} at t = {t} s")))
+        .collect();
+    if fallen.is_empty() || allow_fall {
+        return Ok(());
+    }
+    bail!(
+        "{name}: the pole fell ({}; |x1| reached pi/2); pass --allow-fall to accept a fallen run",
+        fallen.join(", ")
+    )
 }
 
 /// `run --controller`: the scenario with one of the master's controllers on each plant.

@@ -18,9 +18,9 @@
 //! feedthrough (`u` depends on `x1`, `x2` at the same instant) therefore sees the inputs set at
 //! `t - h`: one step of delay on the plant-to-controller-to-plant path, as in libcosim.
 
-use crate::fmi_import::Fmu;
+use crate::fmi_import::{BaseType, Fmu};
 use crate::package;
-use anyhow::{bail, ensure, Context, Result};
+use anyhow::{anyhow, bail, ensure, Context, Result};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -655,6 +655,68 @@ pub fn parse_system_structure(xml: &str) -> Result<SystemStructure> {
     })
 }
 
+/// Checks the connections of `ssd` against the components' FMUs `fmus` before anything runs:
+/// each end names a variable of its component, a connection runs from an output to an input,
+/// both ends are Real (the master exchanges Real values), and an input has one source. The
+/// message names the connection as `to.input <- from.output`.
+pub fn validate(ssd: &SystemStructure, fmus: &[Fmu]) -> Result<()> {
+    let name = |i: usize, v: &str| format!("{}.{v}", ssd.components[i].name);
+    for c in &ssd.connections {
+        let what = format!(
+            "connection {} <- {}",
+            name(c.to, &c.input),
+            name(c.from, &c.output)
+        );
+        let out = fmus[c.from].variable(&c.output).map_err(|_| {
+            anyhow!(
+                "{what}: {} has no variable {}",
+                ssd.components[c.from].name,
+                c.output
+            )
+        })?;
+        let inp = fmus[c.to].variable(&c.input).map_err(|_| {
+            anyhow!(
+                "{what}: {} has no variable {}",
+                ssd.components[c.to].name,
+                c.input
+            )
+        })?;
+        ensure!(
+            out.causality == "output",
+            "{what}: {} is an {}, not an output (a connection runs from an output to an input)",
+            name(c.from, &c.output),
+            out.causality
+        );
+        ensure!(
+            inp.causality == "input",
+            "{what}: {} is an {}, not an input (a connection runs from an output to an input)",
+            name(c.to, &c.input),
+            inp.causality
+        );
+        ensure!(
+            out.base_type == BaseType::Real && inp.base_type == BaseType::Real,
+            "{what}: both ends must be Real (Float64) variables; they are {:?} and {:?}",
+            out.base_type,
+            inp.base_type
+        );
+    }
+    for (k, c) in ssd.connections.iter().enumerate() {
+        let sources: Vec<String> = ssd.connections[..=k]
+            .iter()
+            .chain(&ssd.connections[k + 1..])
+            .filter(|d| d.to == c.to && d.input == c.input)
+            .map(|d| name(d.from, &d.output))
+            .collect();
+        ensure!(
+            sources.len() == 1,
+            "{} <- {}: an input has exactly one source",
+            name(c.to, &c.input),
+            sources.join(" and ")
+        );
+    }
+    Ok(())
+}
+
 /// How the master runs an SSP file.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Options {
@@ -720,6 +782,7 @@ pub fn run(path: &Path, options: &Options) -> Result<SspRun> {
                 .with_context(|| format!("component {} ({})", c.name, c.source))
         })
         .collect::<Result<Vec<_>>>()?;
+    validate(&ssd, &fmus).with_context(|| format!("{}", path.display()))?;
     let mut instances = Vec::new();
     for (c, fmu) in ssd.components.iter().zip(&fmus) {
         let mut i = fmu.instantiate(&c.name, false)?;
