@@ -128,9 +128,9 @@ pub enum UserCommand {
         /// Output folder.
         #[arg(long)]
         out: PathBuf,
-        /// Worker threads (default: one per core).
-        #[arg(long)]
-        threads: Option<usize>,
+        /// Worker threads, at least 1 (default: one per core).
+        #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
+        threads: Option<u32>,
         /// Run only part K of N (K from 0 to N-1): the runs with id mod N = K.
         #[arg(long, value_name = "K/N")]
         shard: Option<sweep::Shard>,
@@ -269,7 +269,7 @@ pub fn execute(command: UserCommand) -> Result<()> {
                 Some(p) => vec![p.parse()?],
             };
             let fmu = fmi_import::Fmu::load(&fmu_path)?;
-            std::fs::create_dir_all(&out)?;
+            create_out_dir(&out)?;
             let name = scenario
                 .file_stem()
                 .map(|s| s.to_string_lossy().into_owned())
@@ -384,7 +384,7 @@ pub fn execute(command: UserCommand) -> Result<()> {
                 None
             };
             let options = sweep::Options {
-                threads,
+                threads: threads.map(|n| n as usize),
                 shard,
                 fmu,
                 progress: true,
@@ -436,7 +436,7 @@ pub fn execute(command: UserCommand) -> Result<()> {
                 no_initial_exchange,
             };
             let r = crate::ssp::run(&file, &options)?;
-            std::fs::create_dir_all(&out)?;
+            create_out_dir(&out)?;
             let name = file
                 .file_stem()
                 .map(|s| s.to_string_lossy().into_owned())
@@ -466,6 +466,12 @@ pub fn execute(command: UserCommand) -> Result<()> {
             Ok(())
         }
     }
+}
+
+/// Creates the output folder `out` (and its parents); the error names it.
+fn create_out_dir(out: &std::path::Path) -> Result<()> {
+    std::fs::create_dir_all(out)
+        .with_context(|| format!("creating the output folder {}", out.display()))
 }
 
 /// The first communication point at which the pole of `r` has fallen (|x1| reached pi/2, or the

@@ -55,7 +55,8 @@ pub fn run_all(
     out_dir: &Path,
     same_as: Option<&Path>,
 ) -> Result<Vec<ScenarioSummary>> {
-    std::fs::create_dir_all(out_dir)?;
+    std::fs::create_dir_all(out_dir)
+        .with_context(|| format!("creating the output folder {}", out_dir.display()))?;
     let fmu = Fmu::load(fmu_path)?;
     let other = same_as.map(Fmu::load).transpose()?;
     let files = scenario_files(scenario_dir)?;

@@ -152,7 +152,8 @@ fn linspace(lo: f64, hi: f64, n: usize) -> Vec<f64> {
 pub fn run(options: &Options) -> Result<PathBuf> {
     let started = Instant::now();
     let out = &options.out;
-    std::fs::create_dir_all(out)?;
+    std::fs::create_dir_all(out)
+        .with_context(|| format!("creating the output folder {}", out.display()))?;
     let fmu = Fmu::load(&options.fmu)?;
     let mut timings = Vec::new();
 

@@ -481,6 +481,7 @@ impl Scenario {
                 self.stop_time
             );
         }
+        whole_steps(self.stop_time, self.step_size)?;
         let i = &self.initial;
         for (k, v) in [
             ("initial.x1", i.x1),
@@ -528,8 +529,45 @@ impl Scenario {
         Ok(())
     }
 
-    /// Number of steps of the run.
+    /// Number of steps of the run (a whole number: [`Scenario::validate`] checks it).
     pub fn steps(&self) -> u64 {
         (self.stop_time / self.step_size).round() as u64
+    }
+}
+
+/// Checks that `duration` (s) is a whole number of communication steps `step` (s), to 1e-9
+/// relative: the communication points are `t0 + n h` and the last one is the stop time, never
+/// a shorter step the user did not ask for. Returns the number of steps.
+pub fn whole_steps(duration: f64, step: f64) -> Result<u64> {
+    let n = duration / step;
+    let whole = n.round();
+    if !(whole >= 1.0 && (n - whole).abs() <= 1e-9 * whole) {
+        bail!(
+            "stop time {duration} s is {n} steps of {step} s, not a whole number: choose a step \
+             size that divides it (e.g. {})",
+            duration / n.ceil()
+        );
+    }
+    Ok(whole as u64)
+}
+
+
+#[cfg(test)]
+mod whole_steps_tests {
+    use super::whole_steps;
+
+    #[test]
+    fn a_step_that_divides_the_stop_time_gives_its_count() {
+        assert_eq!(whole_steps(10.0, 1e-3).unwrap(), 10_000);
+        assert_eq!(whole_steps(3.0, 0.1).unwrap(), 30);
+        assert_eq!(whole_steps(1.0, 1.0).unwrap(), 1);
+    }
+
+    #[test]
+    fn a_step_that_does_not_divide_it_is_refused_with_a_divisor() {
+        let e = whole_steps(3.0, 0.7).unwrap_err().to_string();
+        assert!(e.contains("not a whole number") && e.contains("0.6"), "{e}");
+        assert!(whole_steps(10.0, 0.003).is_err());
+        assert!(whole_steps(0.5, 1.0).is_err());
     }
 }

@@ -772,7 +772,12 @@ pub fn run(path: &Path, options: &Options) -> Result<SspRun> {
         stop >= t0,
         "stop time {stop} s lies before the start time {t0} s"
     );
-    let steps = ((stop - t0) / h - 1e-9).ceil().max(0.0) as u64;
+    let steps = if stop > t0 {
+        crate::scenario::whole_steps(stop - t0, h)
+            .with_context(|| format!("{}", path.display()))?
+    } else {
+        0
+    };
 
     let fmus = ssd
         .components

@@ -790,7 +790,8 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<Summary> {
     }
     let header = header.expect("at least one folder");
     let rows: Vec<Vec<String>> = by_id.into_values().map(|(r, _)| r).collect();
-    std::fs::create_dir_all(out)?;
+    std::fs::create_dir_all(out)
+        .with_context(|| format!("creating the output folder {}", out.display()))?;
     write_rows(&out.join("runs.csv"), &header, &rows)?;
     let summary = Summary {
         description,
