@@ -50,8 +50,9 @@ pub enum UserCommand {
         #[arg(long)]
         log: bool,
         /// Run this controller of the master instead of the FMU as the scenario sets it:
-        /// prnn-abc, prnn-abc-paper-rls, prnn-abc-no-rls, exact-qp, saturated-backstepping, lqr
-        /// or mpc (CSV with time, u, u_raw, x1d, d and the plant's state; no figure).
+        /// prnn-abc, prnn-abc-robust, prnn-abc-paper-rls, prnn-abc-no-rls, exact-qp,
+        /// saturated-backstepping, lqr or mpc (a CSV per plant with time, u, u_raw, x1d, d and
+        /// the plant's state, and the run's metrics printed; no PNG).
         #[arg(long)]
         controller: Option<crate::controllers::ControllerKind>,
         /// Close the loop with this plant FMU (e.g. target/fmu/CartPole.fmu, FMI 2.0 or 3.0)
@@ -266,10 +267,11 @@ pub fn execute(command: UserCommand) -> Result<()> {
             let plants = match plant.as_deref() {
                 None => vec![sc.plant.kind],
                 Some("both") => PlantKind::ALL.to_vec(),
-                Some(p) => vec![p.parse()?],
+                Some(p) => vec![p
+                    .parse()
+                    .map_err(|_| anyhow::anyhow!("--plant {p}: use analytic, rapier or both"))?],
             };
             let fmu = fmi_import::Fmu::load(&fmu_path)?;
-            create_out_dir(&out)?;
             let name = scenario
                 .file_stem()
                 .map(|s| s.to_string_lossy().into_owned())
@@ -296,6 +298,8 @@ pub fn execute(command: UserCommand) -> Result<()> {
                     &starts,
                     log,
                 )?;
+                // The folder is made once the run has its results: a failed run leaves none.
+                create_out_dir(&out)?;
                 let csv = out.join(format!("{name}-fmu-{}.csv", plant_fmu.model_name));
                 output::write_csv(&csv, &r.columns, &r.rows)?;
                 let label = format!("plant FMU {}", plant_fmu.model_name);
@@ -303,14 +307,16 @@ pub fn execute(command: UserCommand) -> Result<()> {
                 eprintln!("wrote {}", csv.display());
                 return fail_on_fall(&name, &[(plant_fmu.model_name.clone(), &r)], allow_fall);
             }
-            let mut runs = Vec::new();
+            let runs = plants
+                .iter()
+                .map(|&kind| run::run_scenario(&fmu, &sc, &name, kind, &starts, log))
+                .collect::<Result<Vec<_>>>()?;
+            create_out_dir(&out)?;
             let mut written = Vec::new();
-            for kind in plants {
-                let r = run::run_scenario(&fmu, &sc, &name, kind, &starts, log)?;
-                let csv = out.join(format!("{name}-{}.csv", kind.name()));
+            for r in &runs {
+                let csv = out.join(format!("{name}-{}.csv", r.plant.name()));
                 output::write_csv(&csv, &r.columns, &r.rows)?;
                 written.push(csv);
-                runs.push(r);
             }
             let refs: Vec<_> = runs.iter().collect();
             let png = out.join(format!("{name}.png"));
@@ -585,6 +591,7 @@ fn run_controller(
             ])
         })?;
         let csv = out.join(format!("{name}-{}-{}.csv", kind.name(), plant.name()));
+        create_out_dir(out)?;
         output::write_csv(&csv, &columns, &rows)?;
         println!("{name} ({}, {}): {o:?}", kind.name(), plant.name());
         println!("  wrote {}", csv.display());

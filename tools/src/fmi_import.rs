@@ -28,8 +28,9 @@ pub struct LogMessage {
     pub message: String,
 }
 
-/// Where an instance's messages go: kept for error reports and passed on to stderr: warnings and
-/// errors always, every message when `echo` is set.
+/// Where an instance's messages go: kept for error reports and passed on to stderr: warnings
+/// always, every message when `echo` is set. An error message is not printed when it arrives:
+/// the failed call's error carries it, so it appears once.
 #[derive(Debug, Default)]
 pub struct LogSink {
     /// The instance's name (FMI 3.0 loggers are not told it).
@@ -109,7 +110,7 @@ impl LogSink {
     fn receive(&self, msg: LogMessage) {
         let status = msg.status;
         let sink = self;
-        if sink.echo || status >= FMI2_WARNING {
+        if sink.echo || status == FMI2_WARNING || status == FMI2_DISCARD {
             eprintln!(
                 "[{}] {} {}: {}",
                 msg.instance,
@@ -404,7 +405,7 @@ impl Fmu {
             std::fs::File::open(path).with_context(|| format!("opening {}", path.display()))?;
         zip::ZipArchive::new(file)
             .and_then(|mut z| z.extract(dir.path()))
-            .with_context(|| format!("unzipping {}", path.display()))?;
+            .map_err(|e| crate::output::unzip_error(path, e))?;
         let xml = std::fs::read_to_string(dir.path().join("modelDescription.xml"))
             .with_context(|| format!("{}: reading modelDescription.xml", path.display()))?;
         let root: Root = quick_xml::de::from_str(&xml).map_err(|e| {

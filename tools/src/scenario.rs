@@ -551,7 +551,6 @@ pub fn whole_steps(duration: f64, step: f64) -> Result<u64> {
     Ok(whole as u64)
 }
 
-
 #[cfg(test)]
 mod whole_steps_tests {
     use super::whole_steps;

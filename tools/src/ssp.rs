@@ -751,7 +751,7 @@ pub fn run(path: &Path, options: &Options) -> Result<SspRun> {
     let file = std::fs::File::open(path).with_context(|| format!("opening {}", path.display()))?;
     zip::ZipArchive::new(file)
         .and_then(|mut z| z.extract(dir.path()))
-        .with_context(|| format!("unzipping {}", path.display()))?;
+        .map_err(|e| crate::output::unzip_error(path, e))?;
     let xml = std::fs::read_to_string(dir.path().join("SystemStructure.ssd"))
         .with_context(|| format!("{}: reading SystemStructure.ssd", path.display()))?;
     let ssd = parse_system_structure(&xml)
@@ -773,8 +773,7 @@ pub fn run(path: &Path, options: &Options) -> Result<SspRun> {
         "stop time {stop} s lies before the start time {t0} s"
     );
     let steps = if stop > t0 {
-        crate::scenario::whole_steps(stop - t0, h)
-            .with_context(|| format!("{}", path.display()))?
+        crate::scenario::whole_steps(stop - t0, h).with_context(|| format!("{}", path.display()))?
     } else {
         0
     };

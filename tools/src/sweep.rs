@@ -212,6 +212,26 @@ impl Sweep {
             sample,
             axes,
         };
+        // Every name in the controller and plant lists is checked now, not when its run comes.
+        for (k, key) in [(0, "controller"), (1, "plant")] {
+            let values = match &sweep.axes[k] {
+                Axis::List(v) => v.clone(),
+                Axis::Fixed(v) => vec![v.clone()],
+                Axis::Range(..) => bail!("parameters.{key}: a name, not a range"),
+            };
+            for v in values {
+                let text = match v {
+                    RunValue::Text(s) => s,
+                    RunValue::Num(x) => x.to_string(),
+                };
+                let parsed = if k == 0 {
+                    text.parse::<ControllerKind>().map(drop)
+                } else {
+                    text.parse::<PlantKind>().map(drop)
+                };
+                parsed.with_context(|| format!("parameters.{key}"))?;
+            }
+        }
         // Every run must make a valid scenario; check the grid's or the sample's first few.
         for i in 0..sweep.len().min(64) {
             sweep.scenario(i).with_context(|| format!("run {i}"))?;

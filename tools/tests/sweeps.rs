@@ -142,3 +142,25 @@ fn sweep_files_name_their_errors() {
     let err = Sweep::parse("[parameters]\ncontroller = \"pid\"\n").unwrap_err();
     assert!(format!("{err:#}").contains("unknown controller"), "{err:#}");
 }
+
+#[test]
+fn a_misspelled_controller_in_a_sweep_file_is_an_error_when_the_file_is_read() {
+    // The name sits last in a list of 4, so its first run would come late in the grid.
+    let text = "[parameters]\ncontroller = [\"lqr\", \"exact-qp\", \"lqr\", \"lqrr\"]\n\
+                x1 = [0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8]\n\
+                x2 = [0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9]\n";
+    let e = format!("{:#}", xtask::sweep::Sweep::parse(text).unwrap_err());
+    assert!(
+        e.contains("parameters.controller") && e.contains("lqrr") && e.contains("exact-qp"),
+        "{e}"
+    );
+    let e = format!(
+        "{:#}",
+        xtask::sweep::Sweep::parse("[parameters]\nplant = [\"analytic\", \"rapeir\"]\n")
+            .unwrap_err()
+    );
+    assert!(
+        e.contains("parameters.plant") && e.contains("rapeir"),
+        "{e}"
+    );
+}

@@ -11,7 +11,7 @@ fn escape(s: &str) -> String {
 }
 
 fn fmt_opt(v: Option<f64>) -> String {
-    v.map(|x| x.to_string()).unwrap_or_default()
+    v.map(number).unwrap_or_default()
 }
 
 /// A number as the parameter table shows it: plain in [1e-3, 1e4), else in exponent form.
