@@ -67,3 +67,39 @@ def test_allow_fall_accepts_it_and_json_reports_it(tmp_path, flags):
         assert obj["metrics"]["max_abs_x1"] >= math.pi / 2
     else:
         assert f"FELL at t = {t} s" in r.stdout
+
+
+@pytest.mark.parametrize("fmu", [FMU, FMU.parent / "fmi3" / "PrnnAbc.fmu"], ids=["fmi2", "fmi3"])
+def test_enumeration_items_by_name_equal_their_values(tmp_path, fmu):
+    """`--start rls_mode=robust` sets the item's value (2) in both FMI versions, the same run as
+    `--start rls_mode=2`; a name that is no item is refused with the items listed."""
+    def csv_of(start, out):
+        r = subprocess.run([str(MASTER), "run", str(SCENARIO), "--fmu", str(fmu), "--out",
+                            str(out), "--start", start], capture_output=True, text=True)
+        assert r.returncode == 0, r.stderr
+        return (out / "regulation-0.5-analytic.csv").read_text()
+    by_name = csv_of("rls_mode=robust", tmp_path / "a")
+    assert by_name == csv_of("rls_mode=2", tmp_path / "b")
+    assert by_name != csv_of("rls_mode=0", tmp_path / "c")
+    r = subprocess.run([str(MASTER), "run", str(SCENARIO), "--fmu", str(fmu), "--out",
+                        str(tmp_path / "d"), "--start", "rls_mode=robst"],
+                       capture_output=True, text=True)
+    assert r.returncode != 0
+    assert "off (0), paper (1), robust (2), disturbance (3)" in r.stderr, r.stderr
+
+
+def test_a_scenario_file_names_an_enumeration_item(tmp_path):
+    """`rls_mode = "off"` in a scenario's [controller] table is the item off (0): the same run
+    as `rls_mode = 0`."""
+    text = SCENARIO.read_text()
+    assert "rls_mode = 0" in text
+    runs = []
+    for value in ['"off"', "0"]:
+        scenario = tmp_path / f"named-{len(runs)}.toml"
+        scenario.write_text(text.replace("rls_mode = 0", f"rls_mode = {value}"))
+        out = tmp_path / f"out-{len(runs)}"
+        r = subprocess.run([str(MASTER), "run", str(scenario), "--fmu", str(FMU), "--out",
+                            str(out)], capture_output=True, text=True)
+        assert r.returncode == 0, r.stderr
+        runs.append((out / f"{scenario.stem}-analytic.csv").read_text())
+    assert runs[0] == runs[1]

@@ -179,7 +179,9 @@ impl BaselineSettings {
                 None => Ok(default),
                 Some(StartValue::Real(v)) => Ok(*v),
                 Some(StartValue::Integer(v)) => Ok(*v as f64),
-                Some(StartValue::Boolean(_)) => bail!("controller.{key}: expected a number"),
+                Some(StartValue::Boolean(_) | StartValue::Item(_)) => {
+                    bail!("controller.{key}: expected a number")
+                }
             }
         };
         let s = Self {

@@ -364,6 +364,146 @@ pub mod fmi3_description {
     }
 }
 
+/// The enumeration types of a model description and the variables that declare them, the same
+/// for both versions: FMI 2.0 `SimpleType/Enumeration/Item` and `ScalarVariable/Enumeration
+/// @declaredType`, FMI 3.0 `EnumerationType/Item` and `Enumeration @declaredType`.
+mod enumerations {
+    use super::FmiVersion;
+    use anyhow::{anyhow, Result};
+    use serde::Deserialize;
+    use std::collections::BTreeMap;
+
+    #[derive(Deserialize)]
+    struct Root {
+        #[serde(rename = "TypeDefinitions", default)]
+        types: Types,
+        #[serde(rename = "ModelVariables", default)]
+        variables: Variables,
+    }
+
+    #[derive(Deserialize, Default)]
+    struct Types {
+        #[serde(rename = "$value", default)]
+        types: Vec<TypeDef>,
+    }
+
+    #[derive(Deserialize)]
+    enum TypeDef {
+        SimpleType(SimpleType),
+        EnumerationType(Enumeration3),
+        #[serde(other)]
+        Other,
+    }
+
+    #[derive(Deserialize)]
+    struct SimpleType {
+        #[serde(rename = "@name")]
+        name: String,
+        #[serde(rename = "Enumeration")]
+        enumeration: Option<Items>,
+    }
+
+    #[derive(Deserialize)]
+    struct Enumeration3 {
+        #[serde(rename = "@name")]
+        name: String,
+        #[serde(rename = "Item", default)]
+        items: Vec<Item>,
+    }
+
+    #[derive(Deserialize)]
+    struct Items {
+        #[serde(rename = "Item", default)]
+        items: Vec<Item>,
+    }
+
+    #[derive(Deserialize)]
+    struct Item {
+        #[serde(rename = "@name")]
+        name: String,
+        #[serde(rename = "@value")]
+        value: i64,
+    }
+
+    #[derive(Deserialize, Default)]
+    struct Variables {
+        #[serde(rename = "$value", default)]
+        variables: Vec<Var>,
+    }
+
+    #[derive(Deserialize)]
+    enum Var {
+        ScalarVariable(Scalar2),
+        Enumeration(Declared),
+        #[serde(other)]
+        Other,
+    }
+
+    #[derive(Deserialize)]
+    struct Scalar2 {
+        #[serde(rename = "@name")]
+        name: String,
+        #[serde(rename = "Enumeration")]
+        enumeration: Option<Declared2>,
+    }
+
+    #[derive(Deserialize)]
+    struct Declared2 {
+        #[serde(rename = "@declaredType")]
+        declared_type: String,
+    }
+
+    #[derive(Deserialize)]
+    struct Declared {
+        #[serde(rename = "@name")]
+        name: String,
+        #[serde(rename = "@declaredType")]
+        declared_type: String,
+    }
+
+    /// `{variable name: [(item name, value)]}` for every enumeration variable of `xml`.
+    pub fn items_by_variable(
+        xml: &str,
+        version: FmiVersion,
+    ) -> Result<BTreeMap<String, Vec<(String, i64)>>> {
+        let root: Root = quick_xml::de::from_str(xml).map_err(|e| anyhow!("{e}"))?;
+        let mut types = BTreeMap::new();
+        for t in root.types.types {
+            match t {
+                TypeDef::SimpleType(SimpleType {
+                    name,
+                    enumeration: Some(e),
+                }) if version == FmiVersion::V2 => {
+                    types.insert(name, e.items);
+                }
+                TypeDef::EnumerationType(e) if version == FmiVersion::V3 => {
+                    types.insert(e.name, e.items);
+                }
+                _ => {}
+            }
+        }
+        let mut out = BTreeMap::new();
+        for v in root.variables.variables {
+            let (name, declared) = match v {
+                Var::ScalarVariable(Scalar2 {
+                    name,
+                    enumeration: Some(d),
+                }) => (name, d.declared_type),
+                Var::Enumeration(d) => (d.name, d.declared_type),
+                _ => continue,
+            };
+            let items = types
+                .get(&declared)
+                .ok_or_else(|| anyhow!("{name}: no enumeration type {declared}"))?;
+            out.insert(
+                name,
+                items.iter().map(|i| (i.name.clone(), i.value)).collect(),
+            );
+        }
+        Ok(out)
+    }
+}
+
 /// The root element's `fmiVersion`, read before the version's own parser runs.
 #[derive(serde::Deserialize)]
 struct Root {
@@ -385,6 +525,8 @@ pub struct Fmu {
     pub token: String,
     /// Its variables in XML order.
     pub variables: Vec<ImportedVariable>,
+    /// The items (name, value) of each enumeration variable's declared type, by variable name.
+    pub enumerations: std::collections::BTreeMap<String, Vec<(String, i64)>>,
     api: Api,
     _library: Library,
     dir: tempfile::TempDir,
@@ -439,6 +581,8 @@ impl Fmu {
             FmiVersion::V3 => parse3(&xml),
         }
         .with_context(|| format!("{}: reading modelDescription.xml", path.display()))?;
+        let enumerations = enumerations::items_by_variable(&xml, version)
+            .with_context(|| format!("{}: reading the enumeration types", path.display()))?;
         let binary = binary_path(dir.path(), version, &model_identifier)?;
         // SAFETY: loading a shared library runs its initialisers; an FMU is trusted code.
         let library = unsafe { Library::new(&binary) }
@@ -452,6 +596,7 @@ impl Fmu {
             model_name,
             token,
             variables,
+            enumerations,
             api,
             _library: library,
             dir,
@@ -1037,7 +1182,35 @@ impl Instance<'_> {
                 let v: f64 = value.trim().parse().map_err(|_| bad())?;
                 self.set_real(&[var.vr], &[v])
             }
-            BaseType::Integer | BaseType::Enumeration | BaseType::Int64 => {
+            BaseType::Enumeration => {
+                let items = self.fmu.enumerations.get(name).cloned().unwrap_or_default();
+                let listed = || {
+                    items
+                        .iter()
+                        .map(|(n, v)| format!("{n} ({v})"))
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                };
+                let text = value.trim();
+                let v = match items.iter().find(|(n, _)| n == text) {
+                    Some(&(_, v)) => v,
+                    None => text.parse::<i64>().map_err(|_| {
+                        anyhow!(
+                            "start value {name}={value}: not an item of {name}: use one of {}",
+                            listed()
+                        )
+                    })?,
+                };
+                if !items.is_empty() && !items.iter().any(|&(_, x)| x == v) {
+                    bail!(
+                        "start value {name}={value}: not an item of {name}: use one of {}",
+                        listed()
+                    );
+                }
+                let v = i32::try_from(v).map_err(|_| bad())?;
+                self.set_integer(&[var.vr], &[v])
+            }
+            BaseType::Integer | BaseType::Int64 => {
                 let v: i32 = value.trim().parse().map_err(|_| bad())?;
                 self.set_integer(&[var.vr], &[v])
             }

@@ -243,8 +243,9 @@ fn finite_opt(key: &str, v: Option<f64>) -> Result<()> {
     v.map_or(Ok(()), |x| finite(key, x))
 }
 
-/// A start value: a number or a boolean, set by the variable's type.
-#[derive(Debug, Clone, Copy, Deserialize, PartialEq)]
+/// A start value: a number, a boolean, or the name of an enumeration item
+/// (`rls_mode = "off"`), set by the variable's type.
+#[derive(Debug, Clone, Deserialize, PartialEq)]
 #[serde(untagged)]
 pub enum StartValue {
     /// An integer literal (also accepted for Real variables).
@@ -253,6 +254,8 @@ pub enum StartValue {
     Real(f64),
     /// A boolean literal.
     Boolean(bool),
+    /// An enumeration item by name.
+    Item(String),
 }
 
 impl std::fmt::Display for StartValue {
@@ -261,6 +264,7 @@ impl std::fmt::Display for StartValue {
             Self::Integer(v) => write!(f, "{v}"),
             Self::Real(v) => write!(f, "{v:?}"),
             Self::Boolean(v) => write!(f, "{v}"),
+            Self::Item(v) => f.write_str(v),
         }
     }
 }
