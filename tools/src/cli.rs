@@ -263,7 +263,6 @@ pub fn execute(command: UserCommand) -> Result<()> {
         } => {
             let sc = Scenario::load(&scenario)?;
             let starts = parse_starts(&starts)?;
-            let fmu_path = fmu_or_packaged(fmu)?;
             let plants = match plant.as_deref() {
                 None => vec![sc.plant.kind],
                 Some("both") => PlantKind::ALL.to_vec(),
@@ -271,6 +270,7 @@ pub fn execute(command: UserCommand) -> Result<()> {
                     .parse()
                     .map_err(|_| anyhow::anyhow!("--plant {p}: use analytic, rapier or both"))?],
             };
+            let fmu_path = fmu_or_packaged(fmu)?;
             let fmu = fmi_import::Fmu::load(&fmu_path)?;
             let name = scenario
                 .file_stem()
