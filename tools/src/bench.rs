@@ -63,9 +63,12 @@ pub fn run(fmu: &Path, sweep: Option<&Path>, python: Option<&Path>) -> Result<()
     let n = 200_000;
     let repeats = 7;
     let mut rows: Vec<(&str, f64)> = Vec::new();
+    // A line on stderr per measurement as it is taken (the table follows on stdout).
+    let progress = |what: &str| eprintln!("bench: measuring {}", what.trim());
 
     let mut c = Controller::new(ControllerParams::default())?;
     c.initialize(&inputs_at(0));
+    progress("controller core: outputs + step (default estimator)");
     rows.push((
         "controller core: outputs + step (default estimator)",
         median_ns(repeats, n, |k| {
@@ -75,6 +78,7 @@ pub fn run(fmu: &Path, sweep: Option<&Path>, python: Option<&Path>) -> Result<()
         }),
     ));
     let mut inputs_only = 0.0;
+    progress("  of which building the inputs");
     rows.push((
         "  of which building the inputs",
         median_ns(repeats, n, |k| {
@@ -112,6 +116,7 @@ pub fn run(fmu: &Path, sweep: Option<&Path>, python: Option<&Path>) -> Result<()
         fmi2FreeInstance::<M>(comp);
         ns
     };
+    progress("FMI 2.0 functions in process: set 5, get u, doStep");
     rows.push(("FMI 2.0 functions in process: set 5, get u, doStep", fmi_ns));
 
     // The same period through the FMI 3.0 functions in process.
@@ -148,6 +153,7 @@ pub fn run(fmu: &Path, sweep: Option<&Path>, python: Option<&Path>) -> Result<()
         f3::fmi3FreeInstance::<M>(inst);
         ns
     };
+    progress("FMI 3.0 functions in process: set 5, get u, doStep");
     rows.push((
         "FMI 3.0 functions in process: set 5, get u, doStep",
         fmi3_ns,
@@ -169,6 +175,7 @@ pub fn run(fmu: &Path, sweep: Option<&Path>, python: Option<&Path>) -> Result<()
         k0 += 1;
     });
     anyhow::ensure!(!failed, "an FMI call failed during the benchmark");
+    progress("PrnnAbc.so (FMI 2.0) through the importer: set 5, get u, doStep");
     rows.push((
         "PrnnAbc.so (FMI 2.0) through the importer: set 5, get u, doStep",
         dl_ns,
@@ -188,6 +195,7 @@ pub fn run(fmu: &Path, sweep: Option<&Path>, python: Option<&Path>) -> Result<()
             k0 += 1;
         });
         anyhow::ensure!(!failed, "an FMI 3.0 call failed during the benchmark");
+        progress("PrnnAbc.so (FMI 3.0) through the importer: set 5, get u, doStep");
         rows.push((
             "PrnnAbc.so (FMI 3.0) through the importer: set 5, get u, doStep",
             ns,
@@ -199,6 +207,7 @@ pub fn run(fmu: &Path, sweep: Option<&Path>, python: Option<&Path>) -> Result<()
         ..CartPoleState::default()
     };
     let mut analytic = AnalyticPlant::new(ModelParams::default(), x0, 4);
+    progress("analytic plant step (RK4, 4 substeps)");
     rows.push((
         "analytic plant step (RK4, 4 substeps)",
         median_ns(repeats, n, |k| {
@@ -207,6 +216,7 @@ pub fn run(fmu: &Path, sweep: Option<&Path>, python: Option<&Path>) -> Result<()
         }),
     ));
     let mut rapier = RapierCartPole::new(ModelParams::default(), x0, RapierSettings::default());
+    progress("rapier plant step (dt 1 ms, 4 substeps)");
     rows.push((
         "rapier plant step (dt 1 ms, 4 substeps)",
         median_ns(repeats, n / 10, |k| {

@@ -129,12 +129,30 @@ fn f(v: f64) -> String {
     }
 }
 
-/// A sweep from TOML text, run on all cores with the FMU; the outcomes in run order.
+/// A sweep from TOML text, run on all cores with the FMU; the outcomes in run order. A progress
+/// bar shows in a terminal (indicatif draws nothing elsewhere).
 fn run_sweep_text(text: &str, fmu: &Fmu) -> Result<(Sweep, sweep::RunOutcomes)> {
     let sw = Sweep::parse(text)?;
     let ids: Vec<usize> = (0..sw.len()).collect();
-    let outcomes = sweep::run_ids(&sw, &ids, Some(fmu), None, None)?;
+    let bar = indicatif::ProgressBar::new(ids.len() as u64);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("  {bar:40} {pos}/{len} runs, eta {eta}")
+            .expect("a valid template"),
+    );
+    let outcomes = sweep::run_ids(&sw, &ids, Some(fmu), None, Some(&bar))?;
+    bar.finish_and_clear();
     Ok((sw, outcomes))
+}
+
+/// The report's stages, announced as they start (one plain line each on stderr, in a terminal
+/// or not).
+const STAGES: usize = 5;
+
+fn stage(k: usize, what: &str, started: Instant) {
+    eprintln!(
+        "report [{k}/{STAGES}] {what} ({:.0} s so far)",
+        started.elapsed().as_secs_f64()
+    );
 }
 
 fn list(values: &[f64]) -> String {
@@ -158,6 +176,11 @@ pub fn run(options: &Options) -> Result<PathBuf> {
     let mut timings = Vec::new();
 
     // 1. Every shipped scenario, every controller, both plants.
+    stage(
+        1,
+        "every scenario with every controller on both plants",
+        started,
+    );
     let t0 = Instant::now();
     let files = crate::demo::scenario_files(&options.scenarios)?;
     let mut scenarios = Vec::new();
@@ -212,6 +235,7 @@ pub fn run(options: &Options) -> Result<PathBuf> {
     }
 
     // 2. Regions of attraction at a 10 N bound.
+    stage(2, "regions of attraction", started);
     let t0 = Instant::now();
     let n = options.roa_points.max(3);
     let x1s = linspace(-1.2, 1.2, n);
@@ -261,6 +285,7 @@ pub fn run(options: &Options) -> Result<PathBuf> {
     timings.push(("regions of attraction", t0.elapsed().as_secs_f64()));
 
     // 3. The network's lag: rate and step size, from 0.5 rad at 10 N (the bound is active).
+    stage(3, "the network's lag by rate and step size", started);
     let t0 = Instant::now();
     let rates = [10.0, 30.0, 100.0, 300.0, 1e3, 3e3, 1e4, 3e4, 1e5];
     let steps = [1e-4, 2e-4, 5e-4, 1e-3, 2e-3, 5e-3, 1e-2];
@@ -300,6 +325,7 @@ pub fn run(options: &Options) -> Result<PathBuf> {
     timings.push(("network lag", t0.elapsed().as_secs_f64()));
 
     // 4. Robustness: the shipped sweep file through the sweep command's engine.
+    stage(4, "the robustness sample", started);
     let t0 = Instant::now();
     let robust = Sweep::load(&options.robustness)?;
     let robust_dir = out.join("robustness");
@@ -310,7 +336,7 @@ pub fn run(options: &Options) -> Result<PathBuf> {
             threads: None,
             shard: None,
             fmu: Some(options.fmu.clone()),
-            progress: false,
+            progress: true,
         },
     )?;
     timings.push(("robustness sweep", t0.elapsed().as_secs_f64()));
@@ -334,6 +360,7 @@ pub fn run(options: &Options) -> Result<PathBuf> {
         &timings,
         started.elapsed().as_secs_f64(),
     );
+    stage(5, "writing REPORT.md and results.json", started);
     let path = out.join("REPORT.md");
     std::fs::write(&path, md)?;
     std::fs::write(
