@@ -103,3 +103,21 @@ def test_a_scenario_file_names_an_enumeration_item(tmp_path):
         assert r.returncode == 0, r.stderr
         runs.append((out / f"{scenario.stem}-analytic.csv").read_text())
     assert runs[0] == runs[1]
+
+
+def test_without_fmu_it_finds_the_packaged_one_or_says_what_to_pass(tmp_path):
+    """prnn-cosim never builds: without --fmu it takes $PRNN_COSIM_FMU_DIR, else target/fmu of
+    the working directory, and if neither holds the FMU it says in one line what to pass."""
+    import os
+    env = {k: v for k, v in os.environ.items() if k != "PRNN_COSIM_FMU_DIR"}
+    args = [str(MASTER), "run", str(SCENARIO), "--out", "out"]
+    r = subprocess.run(args, cwd=tmp_path, env=env, capture_output=True, text=True)
+    assert r.returncode == 1
+    message = r.stderr.strip()
+    assert len(message.splitlines()) == 1, message
+    assert "--fmu" in message and "PRNN_COSIM_FMU_DIR" in message and "cargo xtask fmu" in message
+    assert not (tmp_path / "out").exists()
+    r = subprocess.run(args, cwd=tmp_path, env={**env, "PRNN_COSIM_FMU_DIR": str(FMU.parent)},
+                       capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert (tmp_path / "out" / "regulation-0.5-analytic.csv").is_file()

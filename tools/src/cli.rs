@@ -29,12 +29,20 @@ pub enum UserCommand {
         /// Scenario folder.
         #[arg(long, default_value = "scenarios")]
         scenarios: PathBuf,
+        /// The FMI 2.0 controller FMU (default: the packaged PrnnAbc.fmu, see --help of run).
+        #[arg(long)]
+        fmu: Option<PathBuf>,
+        /// The FMI 3.0 controller FMU that must give the same results (default: the packaged
+        /// fmi3/PrnnAbc.fmu).
+        #[arg(long)]
+        fmu3: Option<PathBuf>,
     },
     /// Runs one scenario with a chosen FMU and plant; writes CSV and PNG.
     Run {
         /// The scenario file.
         scenario: PathBuf,
-        /// The controller FMU (default: the packaged PrnnAbc.fmu, built if missing).
+        /// The controller FMU (default: $PRNN_COSIM_FMU_DIR/PrnnAbc.fmu, else
+        /// target/fmu/PrnnAbc.fmu; `cargo xtask` builds and packages it).
         #[arg(long)]
         fmu: Option<PathBuf>,
         /// The plant: analytic, rapier or both (default: the scenario's).
@@ -138,7 +146,8 @@ pub enum UserCommand {
         /// The number of parts when the index comes from JOB_COMPLETION_INDEX.
         #[arg(long, value_name = "N")]
         shards: Option<usize>,
-        /// The controller FMU (default: the packaged PrnnAbc.fmu, built if missing).
+        /// The controller FMU (default: $PRNN_COSIM_FMU_DIR/PrnnAbc.fmu, else
+        /// target/fmu/PrnnAbc.fmu; `cargo xtask` builds and packages it).
         #[arg(long)]
         fmu: Option<PathBuf>,
     },
@@ -159,7 +168,8 @@ pub enum UserCommand {
         /// Output folder.
         #[arg(long, default_value = "out/report")]
         out: PathBuf,
-        /// The controller FMU (default: the packaged PrnnAbc.fmu, built if missing).
+        /// The controller FMU (default: $PRNN_COSIM_FMU_DIR/PrnnAbc.fmu, else
+        /// target/fmu/PrnnAbc.fmu; `cargo xtask` builds and packages it).
         #[arg(long)]
         fmu: Option<PathBuf>,
         /// Scenario folder.
@@ -211,10 +221,51 @@ pub fn parse_starts(starts: &[String]) -> Result<Vec<(String, String)>> {
         .collect()
 }
 
-fn fmu_or_packaged(fmu: Option<PathBuf>) -> Result<PathBuf> {
-    match fmu {
-        Some(p) => Ok(p),
-        None => package::build_fmu(),
+/// Where a command without `--fmu` gets the packaged FMUs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FmuSource {
+    /// Build and package them first (`cargo xtask`, in the workspace).
+    Build,
+    /// Find them, never build: `$PRNN_COSIM_FMU_DIR`, else `target/fmu` of the working
+    /// directory (`prnn-cosim`, which never runs cargo).
+    Find,
+}
+
+/// The environment variable naming a folder with the packaged FMUs (FMI 2.0 ones in it, FMI 3.0
+/// ones in its `fmi3/`).
+pub const FMU_DIR_VAR: &str = "PRNN_COSIM_FMU_DIR";
+
+/// The packaged FMU `file` (e.g. `PrnnAbc.fmu`) of FMI `version`: from `$PRNN_COSIM_FMU_DIR`,
+/// else `target/fmu` of the working directory; an error that says what to pass if neither has
+/// it.
+pub fn find_packaged(file: &str, version: package::FmiVersion) -> Result<PathBuf> {
+    let sub = |dir: PathBuf| match version {
+        package::FmiVersion::V2 => dir.join(file),
+        package::FmiVersion::V3 => dir.join("fmi3").join(file),
+    };
+    let mut tried = Vec::new();
+    if let Some(dir) = std::env::var_os(FMU_DIR_VAR) {
+        tried.push(sub(PathBuf::from(dir)));
+    }
+    tried.push(sub(PathBuf::from("target").join("fmu")));
+    if let Some(found) = tried.iter().find(|p| p.is_file()) {
+        return Ok(found.clone());
+    }
+    let looked: Vec<String> = tried.iter().map(|p| p.display().to_string()).collect();
+    bail!(
+        "no packaged {file} (FMI {}) in {}: pass --fmu FILE, set {FMU_DIR_VAR} to a folder with \
+         the packaged FMUs, or run `cargo xtask fmu` in the workspace",
+        version.name(),
+        looked.join(" or ")
+    )
+}
+
+/// The controller FMU: `fmu` if given, else the packaged FMI 2.0 PrnnAbc.fmu from `source`.
+fn controller_fmu(fmu: Option<PathBuf>, source: FmuSource) -> Result<PathBuf> {
+    match (fmu, source) {
+        (Some(p), _) => Ok(p),
+        (None, FmuSource::Build) => package::build_fmu(),
+        (None, FmuSource::Find) => find_packaged("PrnnAbc.fmu", package::FmiVersion::V2),
     }
 }
 
@@ -230,12 +281,21 @@ pub fn exit_status(result: Result<()>) -> std::process::ExitCode {
     }
 }
 
-/// Runs a user command.
-pub fn execute(command: UserCommand) -> Result<()> {
+/// Runs a user command; without `--fmu`, the packaged FMUs come from `source`.
+pub fn execute(command: UserCommand, source: FmuSource) -> Result<()> {
     match command {
-        UserCommand::Demo { out, scenarios } => {
-            let fmu = package::build_fmu()?;
-            let fmu3 = package::FmiVersion::V3.out_dir().join("PrnnAbc.fmu");
+        UserCommand::Demo {
+            out,
+            scenarios,
+            fmu,
+            fmu3,
+        } => {
+            let fmu = controller_fmu(fmu, source)?;
+            let fmu3 = match (fmu3, source) {
+                (Some(p), _) => p,
+                (None, FmuSource::Build) => package::FmiVersion::V3.out_dir().join("PrnnAbc.fmu"),
+                (None, FmuSource::Find) => find_packaged("PrnnAbc.fmu", package::FmiVersion::V3)?,
+            };
             let started = std::time::Instant::now();
             let summaries = demo::run_all(&fmu, &scenarios, &PlantKind::ALL, &out, Some(&fmu3))?;
             print!("{}", demo::table(&summaries));
@@ -270,7 +330,7 @@ pub fn execute(command: UserCommand) -> Result<()> {
                     .parse()
                     .map_err(|_| anyhow::anyhow!("--plant {p}: use analytic, rapier or both"))?],
             };
-            let fmu_path = fmu_or_packaged(fmu)?;
+            let fmu_path = controller_fmu(fmu, source)?;
             let fmu = fmi_import::Fmu::load(&fmu_path)?;
             let name = scenario
                 .file_stem()
@@ -385,7 +445,7 @@ pub fn execute(command: UserCommand) -> Result<()> {
                 sweep::run_scenario(&sw.values(i)).is_ok_and(|(k, _, _)| k.rls_mode().is_some())
             });
             let fmu = if needs_fmu {
-                Some(fmu_or_packaged(fmu)?)
+                Some(controller_fmu(fmu, source)?)
             } else {
                 None
             };
@@ -413,7 +473,7 @@ pub fn execute(command: UserCommand) -> Result<()> {
         } => {
             let options = crate::report::Options {
                 out,
-                fmu: fmu_or_packaged(fmu)?,
+                fmu: controller_fmu(fmu, source)?,
                 scenarios,
                 robustness,
                 roa_points,
@@ -430,6 +490,11 @@ pub fn execute(command: UserCommand) -> Result<()> {
             no_initial_exchange,
         } => {
             let Some(file) = file else {
+                anyhow::ensure!(
+                    source == FmuSource::Build,
+                    "give an SSP file (`cargo xtask ssp` packages the FMUs and writes the \
+                     shipped closed loops into target/ssp)"
+                );
                 package::build_fmu()?;
                 for ssp in crate::ssp::write_all()? {
                     println!("wrote {}", ssp.display());
@@ -460,10 +525,7 @@ pub fn execute(command: UserCommand) -> Result<()> {
             anchor_sweep,
             rounds,
         } => {
-            let fmu = match fmu {
-                Some(f) => f,
-                None => package::build_fmu()?,
-            };
+            let fmu = controller_fmu(fmu, source)?;
             crate::bench::run(&fmu, sweep.as_deref(), python.as_deref())?;
             if let Some(dir) = anchors {
                 let python = python.or_else(crate::bench::default_python);

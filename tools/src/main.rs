@@ -9,7 +9,7 @@ use prnn_abc::plant::AnalyticPlant;
 use prnn_abc::rls::RlsMode;
 use prnn_abc::sim::{run_closed_loop, MetricsAccumulator, ReferenceSignal};
 use prnn_abc::{Controller, ControllerParams};
-use xtask::cli::{execute, exit_status, UserCommand};
+use xtask::cli::{execute, exit_status, FmuSource, UserCommand};
 use xtask::package;
 
 #[derive(Parser)]
@@ -48,7 +48,7 @@ fn main() -> std::process::ExitCode {
 
 fn run(command: Command) -> Result<()> {
     match command {
-        Command::User(command) => execute(command),
+        Command::User(command) => execute(command, FmuSource::Build),
         Command::Fmu => {
             println!("{}", package::build_fmu()?.display());
             for ssp in xtask::ssp::write_all()? {

@@ -3,7 +3,7 @@
 //! and the benchmarks.
 
 use clap::Parser;
-use xtask::cli::{execute, exit_status, UserCommand};
+use xtask::cli::{execute, exit_status, FmuSource, UserCommand};
 
 #[derive(Parser)]
 #[command(
@@ -17,5 +17,5 @@ struct Cli {
 }
 
 fn main() -> std::process::ExitCode {
-    exit_status(execute(Cli::parse().command))
+    exit_status(execute(Cli::parse().command, FmuSource::Find))
 }
