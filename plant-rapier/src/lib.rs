@@ -113,7 +113,7 @@ impl RapierCartPole {
                 .can_sleep(false)
                 .additional_mass_properties(MassProperties::new(Vector::ZERO, params.m_c, 1.0)),
         );
-        let (s, c) = state.x1.sin_cos();
+        let (s, c) = prnn_abc::math::sin_cos(state.x1);
         let l = params.l;
         let pole = world.insert_body(
             RigidBodyBuilder::dynamic()
@@ -276,7 +276,7 @@ impl RapierCartPole {
     /// One rapier step of `dt` seconds with the held force and disturbance.
     fn rapier_step(&mut self, dt: f64) {
         let p = self.params;
-        let c = self.angle.cos();
+        let c = prnn_abc::math::cos(self.angle);
         let tau = self.d * p.m * p.l * p.l * (4.0 / 3.0 - p.m * c * c / p.total_mass());
         let w0 = self.pole_body().angvel();
         {

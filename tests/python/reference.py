@@ -4,6 +4,7 @@ and its errata (not from the Rust code): the model A, B (eq. 1-3), the backstepp
 numerically with event location at the projection's kinks."""
 
 import math
+import struct
 
 import numpy as np
 from scipy.integrate import solve_ivp
@@ -97,12 +98,58 @@ def rk4(state, u, d, h, **params):
     return state + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
 
 
+# The FMU computes sine and cosine with the fdlibm polynomials (through musl and Rust's libm
+# crate) on every platform, so that its results do not depend on the C library. On
+# |x| <= pi/4, where the pole stays in the estimator tests, they need no argument reduction and are
+# written out here from fdlibm's published kernels (__kernel_sin, __kernel_cos). They differ from
+# the host's math.sin and math.cos by at most an ulp; the estimator tests compare at 1e-9, and an ulp
+# of a regressor grows past that in the ill-conditioned directions of an RLS with forgetting. Beyond
+# pi/4 the host's functions are used.
+
+_S = (-1.66666666666666324348e-01, 8.33333333332248946124e-03, -1.98412698298579493134e-04,
+      2.75573137070700676789e-06, -2.50507602534068634195e-08, 1.58969099521155010221e-10)
+_C = (4.16666666666666019037e-02, -1.38888888888741095749e-03, 2.48015872894767294178e-05,
+      -2.75573143513906633035e-07, 2.08757232129817482790e-09, -1.13596475577881948265e-11)
+
+
+def _high_word(x):
+    return (struct.unpack("<Q", struct.pack("<d", x))[0] >> 32) & 0x7FFFFFFF
+
+
+def sin(x):
+    """Sine as the FMU computes it (fdlibm's kernel on |x| <= pi/4)."""
+    ix = _high_word(x)
+    if ix > 0x3FE921FB:
+        return math.sin(x)
+    if ix < 0x3E500000:
+        return x
+    z = x * x
+    w = z * z
+    r = _S[1] + z * (_S[2] + z * _S[3]) + z * w * (_S[4] + z * _S[5])
+    return x + z * x * (_S[0] + z * r)
+
+
+def cos(x):
+    """Cosine as the FMU computes it (fdlibm's kernel on |x| <= pi/4)."""
+    ix = _high_word(x)
+    if ix > 0x3FE921FB:
+        return math.cos(x)
+    if ix < 0x3E46A09E:
+        return 1.0
+    z = x * x
+    w = z * z
+    r = z * (_C[0] + z * (_C[1] + z * _C[2])) + w * w * (_C[3] + z * (_C[4] + z * _C[5]))
+    hz = 0.5 * z
+    w = 1.0 - hz
+    return w + (((1.0 - w) - hz) + z * r)
+
+
 # The estimator (paper eq. 35-40 with ERRATA 13-16, B.6, B.7), written from the paper, the errata
 # and the README's description of the modes, with plain NumPy arrays.
 
 def rls_regressor(y, x1, x2, u, g):
     """Pi of eq. 35-36 (ERRATA 13-14) for the acceleration y at state (x1, x2) under force u."""
-    s, c = math.sin(x1), math.cos(x1)
+    s, c = sin(x1), cos(x1)
     return np.array([0.75 * (y * c * c - x2 * x2 * c * s), 0.75 * g * s, 0.75 * c * u])
 
 
@@ -143,7 +190,7 @@ class Estimator:
     def _update(self, y, pi, x1, h):
         if self.mode == 0:
             return
-        phi = np.append(pi, 1.0 - 0.75 * self.z[0] * math.cos(x1) ** 2)
+        phi = np.append(pi, 1.0 - 0.75 * self.z[0] * cos(x1) ** 2)
         M = self.M.copy()
         if self.mode == 3:
             M[3, 3] += self.q * h

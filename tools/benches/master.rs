@@ -10,7 +10,7 @@ use xtask::fmi_import::Fmu;
 use xtask::sweep::Sweep;
 
 fn runs(c: &mut Criterion) {
-    let fmu = Fmu::load(&xtask::package::build_fmu().expect("packaging the FMU")).unwrap();
+    let fmu = Fmu::load(&xtask::package::build_fmu(false).expect("packaging the FMU")).unwrap();
     for kind in [
         ControllerKind::PrnnAbc,
         ControllerKind::ExactQp,

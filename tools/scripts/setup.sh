@@ -10,18 +10,31 @@ SECONDS=0
 step() { printf '\n== [%4ds] %s\n' "$SECONDS" "$*"; }
 
 APT_PACKAGES=(gcc g++ pkg-config libfontconfig1-dev libfreetype-dev fonts-dejavu-core binutils python3-venv valgrind libtbb12)
+# The cross builds of the FMU binaries and their tests (without recommended packages): Debian's
+# Rust compiler and cargo with the standard library's sources (for -Zbuild-std), mingw-w64 for
+# Windows, the aarch64 gcc and glibc, Wine and qemu-user to run the binaries.
+CROSS_PACKAGES=(rustc-web cargo-web rust-web-src mingw-w64 binutils-mingw-w64-x86-64
+    gcc-aarch64-linux-gnu binutils-aarch64-linux-gnu libc6-dev-arm64-cross qemu-user-static
+    wine wine64)
 
 setup_apt() {
-    local missing=() p
+    local missing=() cross=() p
     for p in "${APT_PACKAGES[@]}"; do
         dpkg -s "$p" >/dev/null 2>&1 || missing+=("$p")
     done
-    if [ ${#missing[@]} -gt 0 ]; then
-        step "apt-get install ${missing[*]}"
+    for p in "${CROSS_PACKAGES[@]}"; do
+        dpkg -s "$p" >/dev/null 2>&1 || cross+=("$p")
+    done
+    if [ $((${#missing[@]} + ${#cross[@]})) -gt 0 ]; then
+        step "apt-get install ${missing[*]} ${cross[*]}"
         local sudo=""
         [ "$(id -u)" -eq 0 ] || sudo="sudo"
         $sudo apt-get update -qq
-        DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq "${missing[@]}"
+        [ ${#missing[@]} -eq 0 ] ||
+            DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq "${missing[@]}"
+        [ ${#cross[@]} -eq 0 ] ||
+            DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq --no-install-recommends \
+                "${cross[@]}"
     fi
 }
 

@@ -13,11 +13,15 @@ cargo fmt --all -- --check
 
 step "cargo clippy"
 cargo clippy --release --workspace --all-targets --quiet -- -D warnings
+cargo clippy --release -p fmi-export --features fault-injection --quiet -- -D warnings
 
 step "cargo test"
 cargo test --release --workspace
 
-step "package the FMUs (target/fmu: FMI 2.0, target/fmu/fmi3: FMI 3.0)"
+step "the panic guard's test DLL (Windows, fault injection: target/fault-injection)"
+cargo xtask fault-dll
+
+step "package the FMUs (target/fmu: FMI 2.0, target/fmu/fmi3: FMI 3.0; x86-64 Linux, x86-64 Windows, aarch64 Linux)"
 cargo xtask fmu
 
 step "leaks: 10,000 lifecycles of each FMU (PrnnAbc, CartPole, CartPoleRapier) per FMI version natively (memory flat), 2,000 under valgrind"

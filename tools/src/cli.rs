@@ -264,7 +264,7 @@ pub fn find_packaged(file: &str, version: package::FmiVersion) -> Result<PathBuf
 fn controller_fmu(fmu: Option<PathBuf>, source: FmuSource) -> Result<PathBuf> {
     match (fmu, source) {
         (Some(p), _) => Ok(p),
-        (None, FmuSource::Build) => package::build_fmu(),
+        (None, FmuSource::Build) => package::build_fmu(false),
         (None, FmuSource::Find) => find_packaged("PrnnAbc.fmu", package::FmiVersion::V2),
     }
 }
@@ -495,7 +495,7 @@ pub fn execute(command: UserCommand, source: FmuSource) -> Result<()> {
                     "give an SSP file (`cargo xtask ssp` packages the FMUs and writes the \
                      shipped closed loops into target/ssp)"
                 );
-                package::build_fmu()?;
+                package::build_fmu(false)?;
                 for ssp in crate::ssp::write_all()? {
                     println!("wrote {}", ssp.display());
                 }

@@ -24,9 +24,16 @@ enum Command {
     /// The master's user commands (the same as the `prnn-cosim` binary's).
     #[command(flatten)]
     User(UserCommand),
-    /// Builds and packs every FMU (target/fmu, target/fmu/fmi3) and writes the SSP closed loops
-    /// (target/ssp).
-    Fmu,
+    /// Builds and packs every FMU (target/fmu, target/fmu/fmi3), with binaries for x86-64
+    /// Linux, x86-64 Windows and aarch64 Linux, and writes the SSP closed loops (target/ssp).
+    Fmu {
+        /// Only this machine's binary (x86-64 Linux): no cross builds.
+        #[arg(long)]
+        host_only: bool,
+    },
+    /// Builds the PrnnAbc FMI 2.0 Windows DLL with the panic guard's fault injection, for its
+    /// tests (target/fault-injection/prnn_abc_fmu.dll); it is never packed into an FMU.
+    FaultDll,
     /// Prints the agreement of the rapier plant with the analytic model (dt x substeps).
     RapierTable,
     /// Soak test: a very long closed loop through the FMI functions (default 10^8 periods of
@@ -49,8 +56,12 @@ fn main() -> std::process::ExitCode {
 fn run(command: Command) -> Result<()> {
     match command {
         Command::User(command) => execute(command, FmuSource::Build),
-        Command::Fmu => {
-            println!("{}", package::build_fmu()?.display());
+        Command::FaultDll => {
+            println!("{}", package::build_fault_dll()?.display());
+            Ok(())
+        }
+        Command::Fmu { host_only } => {
+            println!("{}", package::build_fmu(host_only)?.display());
             for ssp in xtask::ssp::write_all()? {
                 println!("{}", ssp.display());
             }

@@ -18,7 +18,7 @@ fn a_small_report_has_every_row_figure_and_section() {
     let out = dir.path().join("report");
     let options = Options {
         out: out.clone(),
-        fmu: xtask::package::build_fmu().unwrap(),
+        fmu: xtask::package::build_fmu(false).unwrap(),
         scenarios: root.join("scenarios"),
         robustness,
         roa_points: 3,

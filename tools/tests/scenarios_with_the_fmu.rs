@@ -13,7 +13,7 @@ fn root() -> PathBuf {
 
 fn fmu_path() -> &'static Path {
     static PATH: OnceLock<PathBuf> = OnceLock::new();
-    PATH.get_or_init(|| xtask::package::build_fmu().expect("packaging the FMU"))
+    PATH.get_or_init(|| xtask::package::build_fmu(false).expect("packaging the FMU"))
 }
 
 #[test]

@@ -19,7 +19,7 @@ fn options(shard: Option<Shard>, threads: usize, fmu: &Path) -> Options {
 
 #[test]
 fn smoke_sweep_whole_equals_its_four_shards_merged() {
-    let fmu = xtask::package::build_fmu().unwrap();
+    let fmu = xtask::package::build_fmu(false).unwrap();
     let sweep = Sweep::load(&root().join("sweeps/smoke.toml")).unwrap();
     assert_eq!(sweep.len(), 200);
     let dir = tempfile::tempdir().unwrap();

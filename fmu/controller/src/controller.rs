@@ -354,7 +354,7 @@ impl Controller {
                 AccelerationSource::Measured => (inputs.x2_dot, inputs.x1, inputs.x2),
             };
             // One sin_cos for both regressors (the same values as computing each on its own).
-            let (s, c) = x1r.sin_cos();
+            let (s, c) = crate::math::sin_cos(x1r);
             let pi = regressor_at(y, s, c, x2r, prev.u, g);
             self.rls.update_at(y, &pi, c, prev.h);
         }

@@ -10,6 +10,7 @@ pub mod backstepping;
 pub mod controller;
 pub mod error;
 pub mod limits;
+pub mod math;
 pub mod model;
 pub mod plant;
 pub mod prnn;

@@ -113,7 +113,7 @@ impl ModelParams {
     /// Cart acceleration in m/s^2 for a given pole acceleration `x2_dot` in rad/s^2 and force `u`
     /// in N, from the horizontal momentum balance (see the module documentation).
     pub fn cart_acceleration(&self, x: PoleState, x2_dot: f64, u: f64) -> f64 {
-        let (s, c) = x.x1.sin_cos();
+        let (s, c) = crate::math::sin_cos(x.x1);
         (u + self.m * self.l * (x2_dot * c - x.x2 * x.x2 * s)) / self.total_mass()
     }
 
@@ -125,7 +125,7 @@ impl ModelParams {
 
     /// Mechanical energy (kinetic plus potential, zero potential at the pivot height) in J.
     pub fn energy(&self, x: &CartPoleState) -> f64 {
-        let c = x.x1.cos();
+        let c = crate::math::cos(x.x1);
         let mt = self.total_mass();
         let kinetic = 0.5 * mt * x.vc * x.vc - self.m * self.l * c * x.vc * x.x2
             + 0.5 * (4.0 / 3.0) * self.m * self.l * self.l * x.x2 * x.x2;
@@ -134,7 +134,7 @@ impl ModelParams {
 
     /// Horizontal momentum of the cart and pole in kg m/s.
     pub fn horizontal_momentum(&self, x: &CartPoleState) -> f64 {
-        self.total_mass() * x.vc - self.m * self.l * x.x1.cos() * x.x2
+        self.total_mass() * x.vc - self.m * self.l * crate::math::cos(x.x1) * x.x2
     }
 
     /// The rod's moment of inertia about its centre of mass, `m (2 l)^2 / 12`, in kg m^2.
@@ -147,7 +147,7 @@ impl ModelParams {
 /// `A = (g th2 sin x1 - th1 x2^2 sin x1 cos x1) / (4/3 - th1 cos^2 x1)`, in rad/s^2. It uses the
 /// velocity squared, as eq. 1 does; the paper's eq. 42 writes the acceleration (ERRATA 18).
 pub fn a_from_theta(theta: &Theta, g: f64, x: PoleState) -> f64 {
-    let (s, c) = x.x1.sin_cos();
+    let (s, c) = crate::math::sin_cos(x.x1);
     (g * theta[1] * s - theta[0] * x.x2 * x.x2 * s * c) / (4.0 / 3.0 - theta[0] * c * c)
 }
 
@@ -183,7 +183,7 @@ impl Dynamics {
     #[inline]
     pub fn derivative(&self, x: &CartPoleState, u: f64, d: f64) -> CartPoleState {
         let th = &self.theta;
-        let (s, c) = x.x1.sin_cos();
+        let (s, c) = crate::math::sin_cos(x.x1);
         // a_from_theta and b_from_theta with their common denominator.
         let den = 4.0 / 3.0 - th[0] * c * c;
         let a = (self.g * th[1] * s - th[0] * x.x2 * x.x2 * s * c) / den;
@@ -201,6 +201,6 @@ impl Dynamics {
 /// Input gain `B` from regression parameters (ERRATA B.8):
 /// `B = th3 cos x1 / (4/3 - th1 cos^2 x1)`, in rad/(s^2 N).
 pub fn b_from_theta(theta: &Theta, x: PoleState) -> f64 {
-    let c = x.x1.cos();
+    let c = crate::math::cos(x.x1);
     theta[2] * c / (4.0 / 3.0 - theta[0] * c * c)
 }

@@ -101,7 +101,7 @@ pub fn flow(phi0: f64, qp: &Qp, lambda: f64, h: f64) -> f64 {
             if let Some(pb) = boundary_phi(qp, bound) {
                 let ahead = (pb - phi) * dir >= 0.0 && (target - pb) * dir > 0.0;
                 if ahead {
-                    let tau = ((phi - target) / (pb - target)).ln() / k;
+                    let tau = crate::math::ln((phi - target) / (pb - target)) / k;
                     if tau < remaining {
                         phi = pb;
                         remaining -= tau;
@@ -111,7 +111,7 @@ pub fn flow(phi0: f64, qp: &Qp, lambda: f64, h: f64) -> f64 {
                 }
             }
         }
-        return target + (phi - target) * (-k * remaining).exp();
+        return target + (phi - target) * crate::math::exp(-k * remaining);
     }
     phi
 }

@@ -159,7 +159,7 @@ impl RlsParams {
 /// The regressor `Pi` of eq. 36 (ERRATA 13-14) for acceleration `y` (rad/s^2), state
 /// `(x1, x2)` (rad, rad/s), force `u` (N) and gravity `g` (m/s^2).
 pub fn regressor(y: f64, x1: f64, x2: f64, u: f64, g: f64) -> Vector3<f64> {
-    let (s, c) = x1.sin_cos();
+    let (s, c) = crate::math::sin_cos(x1);
     regressor_at(y, s, c, x2, u, g)
 }
 
@@ -176,7 +176,7 @@ pub fn regressor_at(y: f64, s: f64, c: f64, x2: f64, u: f64, g: f64) -> Vector3<
 /// The regressor of the disturbance, `pi_d = 1 - 3/4 theta1 cos^2 x1` (dimensionless), for the
 /// estimate `theta1` of `m/(mc+m)` and the angle `x1` (rad) of the regressor `Pi`.
 pub fn disturbance_regressor(theta1: f64, x1: f64) -> f64 {
-    disturbance_regressor_at(theta1, x1.cos())
+    disturbance_regressor_at(theta1, crate::math::cos(x1))
 }
 
 /// [`disturbance_regressor`] for an angle given by its cosine `c`.
@@ -229,7 +229,7 @@ impl Rls {
     /// which `pi` was evaluated and the length `h` (s) of the step the sample covers. Returns the
     /// prediction error before the update. Non-finite data leave the estimator unchanged.
     pub fn update(&mut self, y: f64, pi: &Vector3<f64>, x1: f64, h: f64) -> f64 {
-        self.update_at(y, pi, x1.cos(), h)
+        self.update_at(y, pi, crate::math::cos(x1), h)
     }
 
     /// [`Rls::update`] for an angle given by its cosine `cos_x1` (the regressor's, computed

@@ -30,7 +30,7 @@ impl ReferenceSignal {
             },
             Self::Sine { amplitude, omega } => {
                 let w = omega;
-                let (s, c) = (w * t).sin_cos();
+                let (s, c) = crate::math::sin_cos(w * t);
                 Reference {
                     x1d: amplitude * s,
                     x1d_dot: amplitude * w * c,

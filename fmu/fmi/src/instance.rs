@@ -142,6 +142,15 @@ pub struct Instance<M: CoSimModel, V: Version> {
 }
 
 impl<M: CoSimModel, V: Version> Instance<M, V> {
+    /// With the `fault-injection` feature (tests of the panic guard on a built library): panics
+    /// when the instance is named `panic:<func>`, inside the guard of FMI function `func`.
+    #[cfg(feature = "fault-injection")]
+    fn inject_fault(&self, func: &str) {
+        if self.name.to_bytes().strip_prefix(b"panic:") == Some(func.as_bytes()) {
+            panic!("fault injected into {func}");
+        }
+    }
+
     const KIND: u64 = kind(M::INFO.model_identifier, V::CODE, 0);
     const STATE_KIND: u64 = kind(M::INFO.model_identifier, V::CODE, 1);
 
@@ -293,7 +302,11 @@ pub fn guard<M: CoSimModel, V: Version>(
     if instance.logs(Status::Ok, 2) {
         instance.log(Status::Ok, 2, V::func_name(func));
     }
-    let status = match catch_unwind(AssertUnwindSafe(|| body(&mut *instance))) {
+    let status = match catch_unwind(AssertUnwindSafe(|| {
+        #[cfg(feature = "fault-injection")]
+        instance.inject_fault(V::func_name(func));
+        body(&mut *instance)
+    })) {
         Ok(Ok(status)) => status,
         Ok(Err(e)) => {
             instance.log_error(&format!("{}: {e}", V::func_name(func)));
