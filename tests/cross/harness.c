@@ -4,7 +4,7 @@
  * run natively, under Wine and under qemu-aarch64. Every value it prints is a C99 hex float, so
  * that two runs can be compared to the bit as text.
  *
- * It reads a job file of lines (tests/cross/README.md describes them):
+ * It reads a job file of lines (tests/python/test_platforms.py writes them):
  *   instance <2|3> <library> <instance name> <instantiation token>
  *   start <instance> <value reference> <value>        set in initialization mode
  *   connect <instance> <vr> <instance> <vr>           output to input, before each step
