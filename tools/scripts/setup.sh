@@ -7,15 +7,21 @@
 set -euo pipefail
 
 SECONDS=0
+# Debian's cargo-web puts a second cargo (and rustc) in /usr/bin for the cross builds; the
+# workspace itself builds with the machine's rustup toolchain, so that one comes first.
+if [ -x "${CARGO_HOME:-$HOME/.cargo}/bin/cargo" ]; then
+    export PATH="${CARGO_HOME:-$HOME/.cargo}/bin:$PATH"
+fi
 step() { printf '\n== [%4ds] %s\n' "$SECONDS" "$*"; }
 
 APT_PACKAGES=(gcc g++ pkg-config libfontconfig1-dev libfreetype-dev fonts-dejavu-core binutils python3-venv valgrind libtbb12)
 # The cross builds of the FMU binaries and their tests (without recommended packages): Debian's
 # Rust compiler and cargo with the standard library's sources (for -Zbuild-std), mingw-w64 for
-# Windows, the aarch64 gcc and glibc, Wine and qemu-user to run the binaries.
+# Windows, the aarch64 gcc and glibc, Wine and qemu-user to run the binaries; ld.lld and
+# qemu-system-arm for the Cortex-M4F firmware.
 CROSS_PACKAGES=(rustc-web cargo-web rust-web-src mingw-w64 binutils-mingw-w64-x86-64
     gcc-aarch64-linux-gnu binutils-aarch64-linux-gnu libc6-dev-arm64-cross qemu-user-static
-    wine wine64)
+    wine wine64 lld qemu-system-arm)
 
 setup_apt() {
     local missing=() cross=() p

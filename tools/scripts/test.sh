@@ -14,6 +14,9 @@ cargo fmt --all -- --check
 step "cargo clippy"
 cargo clippy --release --workspace --all-targets --quiet -- -D warnings
 cargo clippy --release -p fmi-export --features fault-injection --quiet -- -D warnings
+# The controller core without the standard library, as the firmware uses it.
+cargo clippy --release -p prnn-abc --no-default-features --quiet -- -D warnings
+(cd firmware && cargo fmt --check)
 
 step "cargo test"
 cargo test --release --workspace
@@ -61,6 +64,14 @@ done
 target/release/prnn-cosim sweep-merge target/sweep-check/part-0 target/sweep-check/part-1 \
     --out target/sweep-check/merged > target/sweep-check/merge.log
 head -1 target/sweep-check/merge.log
+
+step "firmware: the no_std core and the analytic plant on a Cortex-M4F (thumbv7em-none-eabihf; run in QEMU by tests/python/test_firmware.py)"
+# Debian's rustc-web builds core for the target from rust-web-src (-Zbuild-std, unstable: hence
+# RUSTC_BOOTSTRAP); Debian's ld.lld links it against cortex-m-rt's link.x.
+(cd firmware && RUSTC=/usr/bin/rustc RUSTC_BOOTSTRAP=1 /usr/bin/cargo build --release --quiet \
+    -Zbuild-std=core)
+size firmware/target/thumbv7em-none-eabihf/release/prnn-abc-firmware
+cargo build --release --quiet -p prnn-abc --example sil
 
 step "pytest (fmpy, FMU Manipulation Toolbox, lxml, pythonfmu)"
 .venv/bin/python -m pytest -q tests/python

@@ -195,7 +195,8 @@ impl DisturbanceSpec {
         match self.kind {
             DisturbanceKind::None => 0.0,
             DisturbanceKind::Sine => {
-                self.amplitude.unwrap_or(0.0) * (self.omega.unwrap_or(0.0) * t).sin()
+                // The law's sine (libm), so that a run does not depend on the host's C library.
+                self.amplitude.unwrap_or(0.0) * prnn_abc::math::sin(self.omega.unwrap_or(0.0) * t)
             }
             DisturbanceKind::Step => {
                 if t >= self.time.unwrap_or(0.0) {

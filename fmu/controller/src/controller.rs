@@ -25,7 +25,7 @@
 //! and the angle trajectories of the two orderings differ by at most 8.8e-4 and 1.7e-3 rad.
 
 use crate::backstepping::{self, BacksteppingTerms, Reference};
-use crate::error::ParamError;
+use crate::error::{ParamError, Rule};
 use crate::model::{a_from_theta, b_from_theta, ModelParams, PoleState, Theta};
 use crate::prnn;
 use crate::qp::Qp;
@@ -162,9 +162,11 @@ impl ControllerParams {
                     return Err(ParamError::new(
                         name,
                         value,
-                        &format!(
-                            "gives an initial estimate {v} outside the projection box [{lo}, {hi}]"
-                        ),
+                        Rule::EstimateOutsideBox {
+                            estimate: v,
+                            lo,
+                            hi,
+                        },
                     ));
                 }
             }

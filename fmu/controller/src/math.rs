@@ -9,6 +9,8 @@
 //! square root, which are correctly rounded everywhere, and Rust never contracts a multiplication
 //! and an addition into a fused multiply-add on its own.
 //!
+//! The functions are also what lets the crate do without the standard library (`no_std`).
+//!
 //! Everything that is computed in the controller, the analytic plant and the rapier plant (which
 //! also builds rapier with its `enhanced-determinism` feature) goes through here.
 
@@ -34,6 +36,13 @@ pub fn cos(x: f64) -> f64 {
 #[inline]
 pub fn exp(x: f64) -> f64 {
     libm::exp(x)
+}
+
+/// The square root of `x`, correctly rounded (IEEE 754), as the hardware instruction gives it;
+/// here because `f64::sqrt` needs the standard library.
+#[inline]
+pub fn sqrt(x: f64) -> f64 {
+    libm::sqrt(x)
 }
 
 /// The natural logarithm of `x`.

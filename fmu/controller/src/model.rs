@@ -139,7 +139,7 @@ impl ModelParams {
 
     /// The rod's moment of inertia about its centre of mass, `m (2 l)^2 / 12`, in kg m^2.
     pub fn pole_inertia(&self) -> f64 {
-        self.m * (2.0 * self.l).powi(2) / 12.0
+        self.m * ((2.0 * self.l) * (2.0 * self.l)) / 12.0
     }
 }
 

@@ -283,7 +283,7 @@ impl Rls {
         }
         // phi . m_pi associated as nalgebra's 4-vector dot, (0 + 2) + (1 + 3); the zeros of the
         // rows that are not adapted keep the bits of the full product.
-        let p: [f64; 4] = std::array::from_fn(|k| phi[k] * m_pi[k]);
+        let p: [f64; 4] = core::array::from_fn(|k| phi[k] * m_pi[k]);
         let denom = mu + ((p[0] + p[2]) + (p[1] + p[3]));
         if !(denom.is_finite() && denom > 0.0) {
             return;

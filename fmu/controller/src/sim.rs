@@ -198,7 +198,7 @@ impl MetricsAccumulator {
             Some(t) => t + self.h,
         };
         m.rms_error = if self.n_rms > 0 {
-            (self.sum_sq / self.n_rms as f64).sqrt()
+            crate::math::sqrt(self.sum_sq / self.n_rms as f64)
         } else {
             f64::NAN
         };
