@@ -1,7 +1,7 @@
 //! Compiles the variadic logger shim shared with the co-simulation master.
 fn main() {
-    println!("cargo:rerun-if-changed=../tools/src/logger.c");
+    println!("cargo:rerun-if-changed=../tools/cosim/src/logger.c");
     cc::Build::new()
-        .file("../tools/src/logger.c")
+        .file("../tools/cosim/src/logger.c")
         .compile("prnn_master_logger");
 }

@@ -19,25 +19,7 @@ use core::fmt::{self, Write};
 use cortex_m::peripheral::{syst::SystClkSource, SYST};
 use cortex_m_rt::entry;
 use cortex_m_semihosting::{debug, hio};
-use prnn_abc::sil::{self, Case};
-
-/// Collects a line and writes it to the host in one semihosting call.
-struct Line {
-    buf: [u8; 512],
-    len: usize,
-}
-
-impl Write for Line {
-    fn write_str(&mut self, s: &str) -> fmt::Result {
-        let end = self.len + s.len();
-        self.buf
-            .get_mut(self.len..end)
-            .ok_or(fmt::Error)?
-            .copy_from_slice(s.as_bytes());
-        self.len = end;
-        Ok(())
-    }
-}
+use prnn_abc::sil::{self, Case, Line};
 
 /// The value stack painting fills the free stack with.
 const PAINT: u32 = 0xA5A5_5A5A;
@@ -121,11 +103,8 @@ fn fail() -> ! {
 
 /// Sends one formatted line to the host.
 fn say(out: &mut hio::HostStream, args: fmt::Arguments<'_>) {
-    let mut line = Line {
-        buf: [0; 512],
-        len: 0,
-    };
-    if line.write_fmt(args).is_err() || out.write_all(&line.buf[..line.len]).is_err() {
+    let mut line = Line::new();
+    if line.write_fmt(args).is_err() || out.write_all(line.as_bytes()).is_err() {
         fail();
     }
 }
@@ -137,12 +116,9 @@ fn main() -> ! {
         say(&mut out, format_args!("case {}\n", case.name()));
         let mut failed = false;
         sil::run(case, |record| {
-            let mut line = Line {
-                buf: [0; 512],
-                len: 0,
-            };
+            let mut line = Line::new();
             failed |= sil::write_record(&mut line, record).is_err();
-            failed |= out.write_all(&line.buf[..line.len]).is_err();
+            failed |= out.write_all(line.as_bytes()).is_err();
         });
         if failed {
             fail();

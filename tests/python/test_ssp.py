@@ -198,3 +198,48 @@ def test_a_broken_connection_is_refused_before_anything_runs(tmp_path, edit, wor
     for w in words:
         assert w in message, message
     assert not out.exists()
+
+
+def test_a_connection_between_different_units_is_refused(tmp_path):
+    """The plant inside the SSP file declares x1 in deg instead of rad (its UnitDefinitions get
+    a deg unit, so the FMU itself stays valid): the master converts no units, so it refuses the
+    connection controller.x1 <- plant.x1, naming both units, before anything runs. The shipped
+    file, whose units agree, runs (the tests above)."""
+    import io
+    import re
+    import zipfile
+    src, dst = ssp_path("CartPole"), tmp_path / "Units-CartPole.ssp"
+
+    def deg_plant(fmu_bytes):
+        out = io.BytesIO()
+        with zipfile.ZipFile(io.BytesIO(fmu_bytes)) as zin, \
+                zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as zout:
+            for item in zin.infolist():
+                data = zin.read(item.filename)
+                if item.filename == "modelDescription.xml":
+                    text = data.decode()
+                    edited = re.sub(r'(<ScalarVariable name="x1"[^>]*>\s*<Real unit=")rad(")',
+                                    r"\1deg\2", text)
+                    edited = edited.replace("<UnitDefinitions>",
+                                            '<UnitDefinitions>\n    <Unit name="deg"><BaseUnit rad="1" '
+                                            'factor="0.017453292519943295"/></Unit>', 1)
+                    assert edited.count('unit="deg"') == 1
+                    data = edited.encode()
+                zout.writestr(item, data)
+        return out.getvalue()
+
+    with zipfile.ZipFile(src) as zin, zipfile.ZipFile(dst, "w", zipfile.ZIP_DEFLATED) as zout:
+        for item in zin.infolist():
+            data = zin.read(item.filename)
+            if item.filename == "resources/CartPole.fmu":
+                data = deg_plant(data)
+            zout.writestr(item, data)
+    out = tmp_path / "out"
+    r = subprocess.run([str(MASTER), "ssp", str(dst), "--out", str(out)], capture_output=True,
+                       text=True)
+    assert r.returncode != 0
+    message = r.stderr.strip()
+    assert len(message.splitlines()) == 1, message
+    assert "connection controller.x1 <- plant.x1" in message, message
+    assert "plant.x1 is in deg, controller.x1 in rad" in message, message
+    assert not out.exists()

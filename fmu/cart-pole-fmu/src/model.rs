@@ -11,7 +11,7 @@
 
 use crate::limits;
 use fmi_export::codec::{Reader, Writer};
-use fmi_export::{CoSimModel, ModelError, ModelInfo, ModelStatics, StaticsCell, UnitDef, Variable};
+use fmi_export::{CoSimModel, ModelError, ModelInfo, StaticsCell, UnitDef, Variable};
 use plant_fmu::{self as plant, check, Access, PlantInputs, PlantParams, Readings};
 use prnn_abc::model::CartPoleState;
 use prnn_abc::plant::{AnalyticPlant, Plant};
@@ -95,51 +95,10 @@ impl CoSimModel for CartPoleModel {
         step_size: 0.001,
     };
 
-    fn variables() -> &'static [Variable<Self::Access>] {
-        &VARIABLES
-    }
-
-    fn units() -> &'static [UnitDef] {
-        &UNITS
-    }
-
-    fn statics() -> &'static ModelStatics {
-        STATICS.get_or_init(ModelStatics::compute::<Self>)
-    }
+    plant_fmu::plant_model_common!(CartPoleParams);
 
     fn documentation_html() -> &'static str {
         include_str!("documentation.html")
-    }
-
-    fn new() -> Self {
-        Self {
-            params: CartPoleParams::default(),
-            inputs: PlantInputs::default(),
-            plant: None,
-        }
-    }
-
-    fn get_real(&mut self, var: &Variable<Self::Access>) -> Result<f64, ModelError> {
-        var.access
-            .get_real(var.name, &self.inputs, &self.params, || self.readings())
-    }
-
-    fn set_real(&mut self, var: &Variable<Self::Access>, value: f64) {
-        var.access
-            .set_real(&mut self.inputs, &mut self.params, value);
-    }
-
-    fn get_integer(&mut self, var: &Variable<Self::Access>) -> Result<i32, ModelError> {
-        var.access.get_integer(var.name, &self.params)
-    }
-
-    fn set_integer(&mut self, var: &Variable<Self::Access>, value: i32) {
-        var.access.set_integer(&mut self.params, value);
-    }
-
-    fn validate_tunable(&mut self, _was_set: &dyn Fn(&str) -> bool) -> Result<(), ModelError> {
-        // Every parameter is fixed: the layer refuses them after initialization.
-        Ok(())
     }
 
     fn exit_initialization(&mut self, _was_set: &dyn Fn(&str) -> bool) -> Result<(), ModelError> {

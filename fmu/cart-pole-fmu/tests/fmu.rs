@@ -8,9 +8,9 @@ mod harness;
 use cart_pole_fmu::CartPoleModel as M;
 use fmi_export::snapshot::{self, Snapshot};
 use fmi_export::{CoSimModel, State};
-use harness::{inputs_at, outputs, run, step_size, vr, Fmi, V2, V3};
+use harness::{outputs, run, vr, Fmi, V2, V3};
 use prnn_abc::model::{CartPoleState, ModelParams};
-use prnn_abc::plant::{AnalyticPlant, Plant};
+use prnn_abc::plant::AnalyticPlant;
 
 const STEPS: usize = 3000;
 
@@ -38,29 +38,7 @@ fn run_plant() -> Vec<u64> {
         vc: 0.05,
     };
     let mut p = AnalyticPlant::new(params, x0, 3);
-    let read = |p: &AnalyticPlant| {
-        [
-            p.x1(),
-            p.x2(),
-            p.x2_dot(),
-            p.cart_position(),
-            p.cart_velocity(),
-        ]
-        .map(f64::to_bits)
-    };
-    let mut trace = Vec::new();
-    let mut t = 0.0;
-    for k in 0..STEPS {
-        trace.extend(read(&p));
-        let (u, d) = inputs_at(t);
-        p.set_force(u);
-        p.set_disturbance(d);
-        let h = step_size(k);
-        p.step(h);
-        t += h;
-    }
-    trace.extend(read(&p));
-    trace
+    harness::drive_directly(&mut p, STEPS)
 }
 
 fn initialized<F: Fmi>(mut fmu: F) -> F {
@@ -71,21 +49,11 @@ fn initialized<F: Fmi>(mut fmu: F) -> F {
 
 #[test]
 fn outputs_are_the_plant_driven_directly_in_both_versions_bit_for_bit() {
-    assert_eq!(
-        outputs::<M>(),
-        ["x1", "x2", "x2_dot", "x", "v"].map(vr::<M>).to_vec()
-    );
-    let direct = run_plant();
-    let (a, _) = run::<M>(&mut initialized(V2::<M>::new()), 0, 0.0, STEPS);
-    let (b, _) = run::<M>(&mut initialized(V3::<M>::new()), 0, 0.0, STEPS);
-    assert_eq!(a.len(), direct.len());
-    assert!(
-        a == direct,
-        "FMI 2.0 differs from the plant driven directly"
-    );
-    assert!(
-        b == direct,
-        "FMI 3.0 differs from the plant driven directly"
+    harness::assert_outputs_are_the_plant::<M>(
+        initialized(V2::<M>::new()),
+        initialized(V3::<M>::new()),
+        &run_plant(),
+        STEPS,
     );
 }
 

@@ -14,8 +14,8 @@
 use crate::limits;
 use fmi_export::codec::{Reader, Writer};
 use fmi_export::{
-    Causality, CoSimModel, EnumItem, EnumType, ModelError, ModelInfo, ModelStatics, StaticsCell,
-    UnitDef, VarType, Variability, Variable,
+    Causality, CoSimModel, EnumItem, EnumType, ModelError, ModelInfo, StaticsCell, UnitDef,
+    VarType, Variability, Variable,
 };
 use plant_fmu::{self as plant, check, Access, PlantInputs, PlantParams, Readings};
 use plant_rapier::{RapierCartPole, RapierSettings};
@@ -250,51 +250,10 @@ impl CoSimModel for CartPoleRapierModel {
         step_size: 0.001,
     };
 
-    fn variables() -> &'static [Variable<Self::Access>] {
-        &VARIABLES
-    }
-
-    fn units() -> &'static [UnitDef] {
-        &UNITS
-    }
-
-    fn statics() -> &'static ModelStatics {
-        STATICS.get_or_init(ModelStatics::compute::<Self>)
-    }
+    plant_fmu::plant_model_common!(CartPoleRapierParams);
 
     fn documentation_html() -> &'static str {
         include_str!("documentation.html")
-    }
-
-    fn new() -> Self {
-        Self {
-            params: CartPoleRapierParams::default(),
-            inputs: PlantInputs::default(),
-            plant: None,
-        }
-    }
-
-    fn get_real(&mut self, var: &Variable<Self::Access>) -> Result<f64, ModelError> {
-        var.access
-            .get_real(var.name, &self.inputs, &self.params, || self.readings())
-    }
-
-    fn set_real(&mut self, var: &Variable<Self::Access>, value: f64) {
-        var.access
-            .set_real(&mut self.inputs, &mut self.params, value);
-    }
-
-    fn get_integer(&mut self, var: &Variable<Self::Access>) -> Result<i32, ModelError> {
-        var.access.get_integer(var.name, &self.params)
-    }
-
-    fn set_integer(&mut self, var: &Variable<Self::Access>, value: i32) {
-        var.access.set_integer(&mut self.params, value);
-    }
-
-    fn validate_tunable(&mut self, _was_set: &dyn Fn(&str) -> bool) -> Result<(), ModelError> {
-        // Every parameter is fixed: the layer refuses them after initialization.
-        Ok(())
     }
 
     fn exit_initialization(&mut self, was_set: &dyn Fn(&str) -> bool) -> Result<(), ModelError> {

@@ -133,6 +133,56 @@ pub fn write_record(out: &mut impl Write, r: &Record) -> fmt::Result {
     out.write_char('\n')
 }
 
+/// A line of text in a fixed buffer (no allocation), for [`write_record`] on a target without
+/// an allocator: write into it with `core::fmt::Write`, send [`Line::as_bytes`], then
+/// [`Line::clear`]. Writing past its [`Line::CAPACITY`] bytes fails with `fmt::Error`.
+#[derive(Debug, Clone)]
+pub struct Line {
+    buf: [u8; Line::CAPACITY],
+    len: usize,
+}
+
+impl Line {
+    /// The buffer's size in bytes: a sample line is at most 16 values of 24 characters.
+    pub const CAPACITY: usize = 512;
+
+    /// An empty line.
+    pub const fn new() -> Line {
+        Line {
+            buf: [0; Line::CAPACITY],
+            len: 0,
+        }
+    }
+
+    /// The text written so far.
+    pub fn as_bytes(&self) -> &[u8] {
+        &self.buf[..self.len]
+    }
+
+    /// Empties the line.
+    pub fn clear(&mut self) {
+        self.len = 0;
+    }
+}
+
+impl Default for Line {
+    fn default() -> Self {
+        Line::new()
+    }
+}
+
+impl Write for Line {
+    fn write_str(&mut self, s: &str) -> fmt::Result {
+        let end = self.len + s.len();
+        self.buf
+            .get_mut(self.len..end)
+            .ok_or(fmt::Error)?
+            .copy_from_slice(s.as_bytes());
+        self.len = end;
+        Ok(())
+    }
+}
+
 /// An `f64` shown as C99's `%a` shows it (glibc's form): `-0x1.8p+1`, `0x0p+0`, subnormals as
 /// `0x0.0000000000001p-1022`, and `inf`, `-inf`, `nan`. Python's `float.fromhex` reads it back
 /// exactly.
@@ -174,28 +224,8 @@ impl fmt::Display for HexFloat {
 mod tests {
     use super::*;
 
-    struct Text {
-        buf: [u8; 64],
-        len: usize,
-    }
-
-    impl Write for Text {
-        fn write_str(&mut self, s: &str) -> fmt::Result {
-            let end = self.len + s.len();
-            self.buf
-                .get_mut(self.len..end)
-                .ok_or(fmt::Error)?
-                .copy_from_slice(s.as_bytes());
-            self.len = end;
-            Ok(())
-        }
-    }
-
-    fn hex(x: f64) -> Text {
-        let mut t = Text {
-            buf: [0; 64],
-            len: 0,
-        };
+    fn hex(x: f64) -> Line {
+        let mut t = Line::new();
         write!(t, "{}", HexFloat(x)).unwrap();
         t
     }
@@ -217,11 +247,20 @@ mod tests {
         ];
         for (x, want) in cases {
             let t = hex(x);
-            assert_eq!(
-                core::str::from_utf8(&t.buf[..t.len]).unwrap(),
-                want,
-                "{x:e}"
-            );
+            assert_eq!(core::str::from_utf8(t.as_bytes()).unwrap(), want, "{x:e}");
         }
+    }
+
+    /// A line refuses what does not fit and keeps what did.
+    #[test]
+    fn a_line_refuses_to_overflow() {
+        let mut line = Line::new();
+        for _ in 0..Line::CAPACITY - 2 {
+            line.write_char('x').unwrap();
+        }
+        assert!(line.write_str("abc").is_err());
+        assert_eq!(line.as_bytes().len(), Line::CAPACITY - 2);
+        line.clear();
+        assert!(line.as_bytes().is_empty());
     }
 }

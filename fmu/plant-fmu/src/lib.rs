@@ -228,6 +228,69 @@ macro_rules! plant_variables {
     }};
 }
 
+/// The `CoSimModel` items that both plant FMUs share, for the body of their `impl CoSimModel`:
+/// the tables (the invoking module's `VARIABLES`, `UNITS` and `STATICS`), a new instance with
+/// `<$params>::default()`, no inputs and no plant yet, and the get and set of reals and integers
+/// through [`Access`]. Every parameter of a plant is fixed, so `validate_tunable` has nothing to
+/// check. The model struct has the fields `params`, `inputs` and `plant` (an `Option`) and a
+/// method `readings()`.
+#[macro_export]
+macro_rules! plant_model_common {
+    ($params:ty) => {
+        fn variables() -> &'static [fmi_export::Variable<Self::Access>] {
+            &VARIABLES
+        }
+
+        fn units() -> &'static [fmi_export::UnitDef] {
+            &UNITS
+        }
+
+        fn statics() -> &'static fmi_export::ModelStatics {
+            STATICS.get_or_init(fmi_export::ModelStatics::compute::<Self>)
+        }
+
+        fn new() -> Self {
+            Self {
+                params: <$params>::default(),
+                inputs: $crate::PlantInputs::default(),
+                plant: None,
+            }
+        }
+
+        fn get_real(
+            &mut self,
+            var: &fmi_export::Variable<Self::Access>,
+        ) -> Result<f64, fmi_export::ModelError> {
+            var.access
+                .get_real(var.name, &self.inputs, &self.params, || self.readings())
+        }
+
+        fn set_real(&mut self, var: &fmi_export::Variable<Self::Access>, value: f64) {
+            var.access
+                .set_real(&mut self.inputs, &mut self.params, value);
+        }
+
+        fn get_integer(
+            &mut self,
+            var: &fmi_export::Variable<Self::Access>,
+        ) -> Result<i32, fmi_export::ModelError> {
+            var.access.get_integer(var.name, &self.params)
+        }
+
+        fn set_integer(&mut self, var: &fmi_export::Variable<Self::Access>, value: i32) {
+            var.access.set_integer(&mut self.params, value);
+        }
+
+        fn validate_tunable(
+            &mut self,
+            _was_set: &dyn Fn(&str) -> bool,
+        ) -> Result<(), fmi_export::ModelError> {
+            // Every parameter is fixed: the layer refuses them after initialization.
+            Ok(())
+        }
+    };
+}
+
 /// One table row without direct-feedthrough dependencies (no output of a plant depends directly
 /// on an input).
 #[allow(clippy::too_many_arguments)]

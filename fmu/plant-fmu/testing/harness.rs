@@ -347,3 +347,57 @@ pub fn check_declared_ranges<M: CoSimModel>() -> usize {
     }
     checked
 }
+
+/// The readings (`x1, x2, x2_dot, x, v`, as bits) of `plant` driven directly over `steps` steps
+/// with the inputs of [`inputs_at`] and the step sizes of [`step_size`], at every point.
+pub fn drive_directly(plant: &mut dyn prnn_abc::plant::Plant, steps: usize) -> Vec<u64> {
+    let read = |p: &dyn prnn_abc::plant::Plant| {
+        [
+            p.x1(),
+            p.x2(),
+            p.x2_dot(),
+            p.cart_position(),
+            p.cart_velocity(),
+        ]
+        .map(f64::to_bits)
+    };
+    let mut trace = Vec::new();
+    let mut t = 0.0;
+    for k in 0..steps {
+        trace.extend(read(plant));
+        let (u, d) = inputs_at(t);
+        plant.set_force(u);
+        plant.set_disturbance(d);
+        let h = step_size(k);
+        plant.step(h);
+        t += h;
+    }
+    trace.extend(read(plant));
+    trace
+}
+
+/// The outputs of the initialized instances `v2` and `v3` of model `M` over `steps` steps equal
+/// `direct` (the plant driven directly, [`drive_directly`]) bit for bit, and are the plant's
+/// five readings.
+pub fn assert_outputs_are_the_plant<M: CoSimModel>(
+    mut v2: impl Fmi,
+    mut v3: impl Fmi,
+    direct: &[u64],
+    steps: usize,
+) {
+    assert_eq!(
+        outputs::<M>(),
+        ["x1", "x2", "x2_dot", "x", "v"].map(vr::<M>).to_vec()
+    );
+    let (a, _) = run::<M>(&mut v2, 0, 0.0, steps);
+    let (b, _) = run::<M>(&mut v3, 0, 0.0, steps);
+    assert_eq!(a.len(), direct.len());
+    assert!(
+        a == direct,
+        "FMI 2.0 differs from the plant driven directly"
+    );
+    assert!(
+        b == direct,
+        "FMI 3.0 differs from the plant driven directly"
+    );
+}

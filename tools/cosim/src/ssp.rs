@@ -19,10 +19,9 @@
 //! `t - h`: one step of delay on the plant-to-controller-to-plant path, as in libcosim.
 
 use crate::fmi_import::{BaseType, Fmu};
-use crate::package;
 use anyhow::{anyhow, bail, ensure, Context, Result};
 use serde::{Deserialize, Serialize};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// The SSP 1.0 namespaces and the OSP annotation's.
 const NS_SSD: &str = "http://ssp-standard.org/SSP1/SystemStructureDescription";
@@ -366,26 +365,7 @@ pub fn write_ssp(
     if let Some(dir) = out.parent() {
         std::fs::create_dir_all(dir)?;
     }
-    package::write_zip(out, &files)
-}
-
-/// Writes `target/ssp/ClosedLoop-CartPole.ssp` and `target/ssp/ClosedLoop-CartPoleRapier.ssp`
-/// from the packaged FMI 2.0 FMUs of `target/fmu/` (which must exist); returns their paths.
-pub fn write_all() -> Result<Vec<PathBuf>> {
-    let fmu_dir = package::FmiVersion::V2.out_dir();
-    let out_dir = package::target_dir().join("ssp");
-    let mut written = Vec::new();
-    for plant in ["CartPole", "CartPoleRapier"] {
-        let out = out_dir.join(format!("ClosedLoop-{plant}.ssp"));
-        write_ssp(
-            &out,
-            plant,
-            &fmu_dir.join(format!("{plant}.fmu")),
-            &fmu_dir.join("PrnnAbc.fmu"),
-        )?;
-        written.push(out);
-    }
-    Ok(written)
+    crate::archive::write_zip(out, &files)
 }
 
 // ---------------------------------------------------------------- reading (serde Deserialize)
@@ -657,8 +637,8 @@ pub fn parse_system_structure(xml: &str) -> Result<SystemStructure> {
 
 /// Checks the connections of `ssd` against the components' FMUs `fmus` before anything runs:
 /// each end names a variable of its component, a connection runs from an output to an input,
-/// both ends are Real (the master exchanges Real values), and an input has one source. The
-/// message names the connection as `to.input <- from.output`.
+/// both ends are Real (the master exchanges Real values) with the same unit where both declare
+/// one, and an input has one source. The message names the connection as `to.input <- from.output`.
 pub fn validate(ssd: &SystemStructure, fmus: &[Fmu]) -> Result<()> {
     let name = |i: usize, v: &str| format!("{}.{v}", ssd.components[i].name);
     for c in &ssd.connections {
@@ -714,6 +694,23 @@ pub fn validate(ssd: &SystemStructure, fmus: &[Fmu]) -> Result<()> {
             sources.join(" and ")
         );
     }
+    // The master converts no units (the SSD declares no unit conversions): where both ends
+    // declare one, they must be the same.
+    for c in &ssd.connections {
+        if let (Some(a), Some(b)) = (
+            fmus[c.from].units.get(&c.output),
+            fmus[c.to].units.get(&c.input),
+        ) {
+            ensure!(
+                a == b,
+                "connection {} <- {}: the units differ: {} is in {a}, {} in {b}",
+                name(c.to, &c.input),
+                name(c.from, &c.output),
+                name(c.from, &c.output),
+                name(c.to, &c.input)
+            );
+        }
+    }
     Ok(())
 }
 
@@ -751,7 +748,7 @@ pub fn run(path: &Path, options: &Options) -> Result<SspRun> {
     let file = std::fs::File::open(path).with_context(|| format!("opening {}", path.display()))?;
     zip::ZipArchive::new(file)
         .and_then(|mut z| z.extract(dir.path()))
-        .map_err(|e| crate::output::unzip_error(path, e))?;
+        .map_err(|e| crate::archive::unzip_error(path, e))?;
     let xml = std::fs::read_to_string(dir.path().join("SystemStructure.ssd"))
         .with_context(|| format!("{}: reading SystemStructure.ssd", path.display()))?;
     let ssd = parse_system_structure(&xml)

@@ -3,7 +3,7 @@
 //! and the benchmarks.
 
 use clap::Parser;
-use xtask::cli::{execute, exit_status, FmuSource, UserCommand};
+use prnn_cosim::cli::{execute, exit_status, Find, UserCommand};
 
 #[derive(Parser)]
 #[command(
@@ -17,5 +17,5 @@ struct Cli {
 }
 
 fn main() -> std::process::ExitCode {
-    exit_status(execute(Cli::parse().command, FmuSource::Find))
+    exit_status(execute(Cli::parse().command, &Find))
 }

@@ -9,19 +9,19 @@ use cart_pole_fmu::CartPoleModel;
 use cart_pole_rapier_fmu::CartPoleRapierModel;
 use fmi_export::CoSimModel;
 use prnn_abc_fmu::PrnnAbcModel;
-use std::fs::File;
-use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use crate::reference;
-use zip::write::SimpleFileOptions;
+pub use prnn_cosim::archive::write_zip;
+use prnn_cosim::fmi_import::{platform_of, FmiVersion};
 
 /// The workspace's root folder.
 pub fn workspace_root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
-        .parent()
-        .expect("tools/ lies inside the workspace")
+        .ancestors()
+        .nth(2)
+        .expect("tools/xtask lies inside the workspace")
         .to_path_buf()
 }
 
@@ -32,58 +32,21 @@ pub fn target_dir() -> PathBuf {
         .unwrap_or_else(|| workspace_root().join("target"))
 }
 
-/// An FMI version the packager builds.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum FmiVersion {
-    /// FMI 2.0.
-    V2,
-    /// FMI 3.0.
-    V3,
-}
-
-impl FmiVersion {
-    /// "2.0" or "3.0".
-    pub fn name(self) -> &'static str {
-        match self {
-            Self::V2 => "2.0",
-            Self::V3 => "3.0",
-        }
-    }
-
-    /// The cargo feature of the FMU crate that exports this version.
-    fn feature(self) -> &'static str {
-        match self {
-            Self::V2 => "fmi2",
-            Self::V3 => "fmi3",
-        }
-    }
-
-    /// The folder below `target/` that holds the FMU of this version.
-    pub fn out_dir(self) -> PathBuf {
-        match self {
-            Self::V2 => target_dir().join("fmu"),
-            Self::V3 => target_dir().join("fmu").join("fmi3"),
-        }
+/// The cargo feature of the FMU crates that exports FMI `version`.
+fn feature(version: FmiVersion) -> &'static str {
+    match version {
+        FmiVersion::V2 => "fmi2",
+        FmiVersion::V3 => "fmi3",
     }
 }
 
-/// The platform folder of `binaries/` for this machine in FMI `version`, and the library's
-/// file suffix.
-pub fn platform_of(version: FmiVersion) -> Result<(&'static str, &'static str)> {
-    let v2 = version == FmiVersion::V2;
-    match (std::env::consts::OS, std::env::consts::ARCH) {
-        ("linux", "x86_64") => Ok((if v2 { "linux64" } else { "x86_64-linux" }, "so")),
-        ("linux", "x86") => Ok((if v2 { "linux32" } else { "x86-linux" }, "so")),
-        ("macos", "aarch64") if !v2 => Ok(("aarch64-darwin", "dylib")),
-        ("macos", _) => Ok((if v2 { "darwin64" } else { "x86_64-darwin" }, "dylib")),
-        ("windows", "x86_64") => Ok((if v2 { "win64" } else { "x86_64-windows" }, "dll")),
-        (os, arch) => bail!("no FMI platform folder for {os}/{arch}"),
+/// The folder below `target/` that holds the packaged FMUs of FMI `version`: `target/fmu` and
+/// `target/fmu/fmi3`.
+pub fn out_dir(version: FmiVersion) -> PathBuf {
+    match version {
+        FmiVersion::V2 => target_dir().join("fmu"),
+        FmiVersion::V3 => target_dir().join("fmu").join("fmi3"),
     }
-}
-
-/// The FMI 2.0 platform folder of `binaries/` for this machine, and the library's file suffix.
-pub fn platform() -> Result<(&'static str, &'static str)> {
-    platform_of(FmiVersion::V2)
 }
 
 /// A file of an FMU archive: (path inside the archive, contents).
@@ -116,11 +79,11 @@ pub fn build_fmu(host_only: bool) -> Result<PathBuf> {
             version,
         )?);
     }
-    let controller = FmiVersion::V2.out_dir().join("PrnnAbc.fmu");
-    let record = reference::record_closed_loop(&crate::fmi_import::Fmu::load(&controller)?)?;
+    let controller = out_dir(FmiVersion::V2).join("PrnnAbc.fmu");
+    let record = reference::record_closed_loop(&prnn_cosim::fmi_import::Fmu::load(&controller)?)?;
     for (fmu, id, files) in &packed {
         let mut all = files.clone();
-        let imported = crate::fmi_import::Fmu::load(fmu)?;
+        let imported = prnn_cosim::fmi_import::Fmu::load(fmu)?;
         all.extend(reference::reference_files(&imported, id, &record)?);
         drop(imported);
         write_zip(fmu, &all)?;
@@ -191,9 +154,8 @@ pub struct Platform {
     pub suffix: &'static str,
     /// The linker.
     pub linker: Linker,
-    /// Whether the standard library is built from source (`-Zbuild-std`) with Debian's
-    /// `rustc-web` and `rust-web-src`: the machine's own toolchain has the standard library of
-    /// its host only.
+    /// Whether the standard library is built from source (`-Zbuild-std`, from Debian's
+    /// `rust-web-src`): `rustc-web` comes with the standard library of its host only.
     pub build_std: bool,
 }
 
@@ -277,20 +239,51 @@ pub fn build_libraries(
 
 /// [`build_libraries`] for `packages` only.
 ///
-/// The host platform (x86-64 Linux) is built by `cargo zigbuild` with the machine's toolchain
-/// into `target/x86_64-unknown-linux-gnu/fmu-release`. The cross platforms are built by Debian's
-/// cargo and rustc with `-Zbuild-std` (`RUSTC_BOOTSTRAP=1`: build-std is unstable) into
-/// `target/cross/<target>/fmu-release`, linked by Zig or by mingw-w64's gcc.
+/// Every platform is built by Debian's cargo and rustc (packages cargo-web, rustc-web), not by
+/// the machine's rustup toolchain: the packaged bits then depend on one pinned compiler, the one
+/// whose standard library sources (rust-web-src) the cross targets need, and not on whichever
+/// toolchain a machine has. The x86-64 Linux standard library comes prebuilt with rustc-web; the
+/// others are built from source with `-Zbuild-std` (unstable: `RUSTC_BOOTSTRAP=1`). The Linux
+/// libraries are linked by Zig through cargo-zigbuild, the Windows ones by mingw-w64's gcc. All
+/// go to the machine's packaging target folder ([`packaging_target_dir`]), so that each target's
+/// standard library and dependencies are built once per machine.
 fn build_libraries_of(
     platform: &Platform,
     version: FmiVersion,
     features: &[&str],
     packages: &[&str],
 ) -> Result<PathBuf> {
-    let mut path_dirs = vec![workspace_root().join(".venv").join("bin")];
+    for (file, what) in [
+        (CROSS_RUSTC, "rustc-web"),
+        (CROSS_CARGO, "cargo-web"),
+        (CROSS_STD_SOURCES, "rust-web-src"),
+    ] {
+        if !Path::new(file).exists() {
+            bail!(
+                "{file} is missing: the FMU libraries are built with Debian's {what} (install it \
+                 with tools/scripts/setup.sh)"
+            );
+        }
+    }
+    let out_root = packaging_target_dir();
+    // cargo-zigbuild runs Zig as `python3 -m ziglang` when no `zig` is on the PATH: the
+    // workspace venv (tools/scripts/setup.sh) comes first. It calls `cargo` and `rustc` from
+    // the PATH: Debian's come next.
+    let toolchain = out_root.join("toolchain");
+    std::fs::create_dir_all(&toolchain)
+        .with_context(|| format!("creating {}", toolchain.display()))?;
+    for (name, file) in [("cargo", CROSS_CARGO), ("rustc", CROSS_RUSTC)] {
+        let link = toolchain.join(name);
+        if !link.exists() {
+            #[cfg(unix)]
+            std::os::unix::fs::symlink(file, &link)
+                .with_context(|| format!("linking {}", link.display()))?;
+            #[cfg(not(unix))]
+            bail!("the packaging needs a Unix host ({})", link.display());
+        }
+    }
+    let mut path_dirs = vec![workspace_root().join(".venv").join("bin"), toolchain];
     let mut command = match platform.linker {
-        // cargo-zigbuild runs Zig as `python3 -m ziglang` when no `zig` is on the PATH: the
-        // workspace venv (tools/scripts/setup.sh) comes first.
         Linker::Zig { glibc } => {
             let mut c = Command::new(zigbuild_program());
             c.arg("zigbuild")
@@ -309,46 +302,17 @@ fn build_libraries_of(
             c
         }
     };
-    let out_root = if platform.build_std {
-        for (file, what) in [
-            (CROSS_RUSTC, "rustc-web"),
-            (CROSS_CARGO, "cargo-web"),
-            (CROSS_STD_SOURCES, "rust-web-src"),
-        ] {
-            if !Path::new(file).exists() {
-                bail!(
-                    "{file} is missing: the {} libraries are built with Debian's {what} (install \
-                     the cross tools with tools/scripts/setup.sh, or package for this machine \
-                     only with `cargo xtask fmu --host-only`)",
-                    platform.rust_target
-                );
-            }
-        }
-        // cargo-zigbuild calls `cargo` and `rustc` from the PATH: Debian's come first.
-        let toolchain = target_dir().join("cross").join("toolchain");
-        std::fs::create_dir_all(&toolchain)?;
-        for (name, file) in [("cargo", CROSS_CARGO), ("rustc", CROSS_RUSTC)] {
-            let link = toolchain.join(name);
-            if !link.exists() {
-                #[cfg(unix)]
-                std::os::unix::fs::symlink(file, &link)
-                    .with_context(|| format!("linking {}", link.display()))?;
-                #[cfg(not(unix))]
-                bail!("cross builds need a Unix host ({})", link.display());
-            }
-        }
-        path_dirs.push(toolchain);
+    command
+        .env("RUSTC", CROSS_RUSTC)
+        .env("CARGO", CROSS_CARGO)
+        .env_remove("RUSTDOC")
+        .env_remove("RUSTUP_TOOLCHAIN")
+        .env("CARGO_TARGET_DIR", &out_root);
+    if platform.build_std {
         command
-            .env("RUSTC", CROSS_RUSTC)
-            .env("CARGO", CROSS_CARGO)
-            .env_remove("RUSTDOC")
             .env("RUSTC_BOOTSTRAP", "1")
-            .env("CARGO_TARGET_DIR", target_dir().join("cross"))
             .arg("-Zbuild-std=std,panic_unwind");
-        target_dir().join("cross")
-    } else {
-        target_dir()
-    };
+    }
     let path = std::env::var_os("PATH").unwrap_or_default();
     path_dirs.extend(std::env::split_paths(&path));
     command.env("PATH", std::env::join_paths(path_dirs)?);
@@ -362,7 +326,7 @@ fn build_libraries_of(
     let mut all_features: Vec<String> = features.iter().map(|f| f.to_string()).collect();
     for package in packages {
         command.args(["-p", package]);
-        all_features.push(format!("{package}/{}", version.feature()));
+        all_features.push(format!("{package}/{}", feature(version)));
     }
     command.args(["--features", &all_features.join(",")]);
     let status = command
@@ -384,6 +348,22 @@ fn build_libraries_of(
     Ok(out_root.join(platform.rust_target).join(FMU_PROFILE))
 }
 
+/// The cargo target folder of the packaged libraries, one per machine: `$PRNN_ABC_FMU_TARGET_DIR`,
+/// else `$XDG_CACHE_HOME/prnn-abc/fmu-target`, else `~/.cache/prnn-abc/fmu-target`, else (no
+/// home) `target/fmu-target` of the checkout.
+pub fn packaging_target_dir() -> PathBuf {
+    if let Some(dir) = std::env::var_os("PRNN_ABC_FMU_TARGET_DIR") {
+        return PathBuf::from(dir);
+    }
+    let cache = std::env::var_os("XDG_CACHE_HOME")
+        .map(PathBuf::from)
+        .or_else(|| std::env::var_os("HOME").map(|h| PathBuf::from(h).join(".cache")));
+    match cache {
+        Some(cache) => cache.join("prnn-abc").join("fmu-target"),
+        None => target_dir().join("fmu-target"),
+    }
+}
+
 /// The cargo-zigbuild program: the workspace venv's, else the one on the PATH.
 fn zigbuild_program() -> PathBuf {
     let venv = workspace_root().join(".venv/bin/cargo-zigbuild");
@@ -403,7 +383,7 @@ fn pack<M: CoSimModel>(
     lib_stem: &str,
     version: FmiVersion,
 ) -> Result<(PathBuf, &'static str, Vec<ArchiveFile>)> {
-    let out_dir = version.out_dir();
+    let out_dir = out_dir(version);
     std::fs::create_dir_all(&out_dir)?;
     let id = M::INFO.model_identifier;
     let fmu = out_dir.join(format!("{id}.fmu"));
@@ -460,7 +440,7 @@ fn build_host_libraries(version: FmiVersion) -> Result<PathBuf> {
     let mut features = Vec::new();
     for (package, _) in FMU_CRATES {
         command.args(["-p", package]);
-        features.push(format!("{package}/{}", version.feature()));
+        features.push(format!("{package}/{}", feature(version)));
     }
     command.args(["--features", &features.join(",")]);
     if !command.current_dir(workspace_root()).status()?.success() {
@@ -469,19 +449,21 @@ fn build_host_libraries(version: FmiVersion) -> Result<PathBuf> {
     Ok(target_dir().join(FMU_PROFILE))
 }
 
-/// Writes a deflated zip archive holding `files` (path inside the archive, contents).
-pub fn write_zip(path: &Path, files: &[(String, Vec<u8>)]) -> Result<()> {
-    let tmp = path.with_extension("fmu.partial");
-    {
-        let mut zip = zip::ZipWriter::new(File::create(&tmp)?);
-        let options =
-            SimpleFileOptions::default().compression_method(zip::CompressionMethod::Deflated);
-        for (name, bytes) in files {
-            zip.start_file(name.as_str(), options)?;
-            zip.write_all(bytes)?;
-        }
-        zip.finish()?;
+/// Writes `target/ssp/ClosedLoop-CartPole.ssp` and `target/ssp/ClosedLoop-CartPoleRapier.ssp`
+/// from the packaged FMI 2.0 FMUs of `target/fmu/` (which must exist); returns their paths.
+pub fn write_shipped_ssp() -> Result<Vec<PathBuf>> {
+    let fmu_dir = out_dir(FmiVersion::V2);
+    let out_dir = target_dir().join("ssp");
+    let mut written = Vec::new();
+    for plant in ["CartPole", "CartPoleRapier"] {
+        let out = out_dir.join(format!("ClosedLoop-{plant}.ssp"));
+        prnn_cosim::ssp::write_ssp(
+            &out,
+            plant,
+            &fmu_dir.join(format!("{plant}.fmu")),
+            &fmu_dir.join("PrnnAbc.fmu"),
+        )?;
+        written.push(out);
     }
-    std::fs::rename(&tmp, path)?;
-    Ok(())
+    Ok(written)
 }

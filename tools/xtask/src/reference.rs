@@ -11,11 +11,11 @@
 //! the order of fmpy and fmusim ([`open_loop::Recording::Importer`]: the inputs of `t_n` set,
 //! the step taken, the row of `t_(n+1)` read), so that both reproduce it to the bit.
 
-use crate::fmi_import::Fmu;
-use crate::open_loop::{self, InputTable};
 use anyhow::{Context, Result};
 use prnn_abc::model::{CartPoleState, ModelParams};
 use prnn_abc::plant::{AnalyticPlant, Plant};
+use prnn_cosim::fmi_import::Fmu;
+use prnn_cosim::open_loop::{self, InputTable};
 
 /// The folder of the FMI-LS-REF files inside an FMU.
 pub const LS_REF_DIR: &str = "extra/org.fmi-standard.fmi-ls-ref";

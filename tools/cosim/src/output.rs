@@ -194,18 +194,3 @@ pub fn plot(path: &Path, title: &str, runs: &[&RunResult]) -> Result<()> {
         .with_context(|| format!("writing {}", path.display()))?;
     Ok(())
 }
-
-/// The one-line error for an archive `path` (an FMU or SSP file) that cannot be unpacked: "not a
-/// zip archive" for a file that is none, else what went wrong, without the zip library's terms.
-pub fn unzip_error(path: &Path, e: zip::result::ZipError) -> anyhow::Error {
-    match e {
-        zip::result::ZipError::InvalidArchive(_) | zip::result::ZipError::UnsupportedArchive(_) => {
-            anyhow::anyhow!(
-                "{}: not a zip archive (FMU and SSP files are zip archives)",
-                path.display()
-            )
-        }
-        zip::result::ZipError::Io(io) => anyhow::anyhow!("unpacking {}: {io}", path.display()),
-        other => anyhow::anyhow!("unpacking {}: {other}", path.display()),
-    }
-}

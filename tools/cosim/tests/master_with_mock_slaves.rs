@@ -4,10 +4,10 @@
 use anyhow::anyhow;
 use prnn_abc::model::{CartPoleState, ModelParams};
 use prnn_abc::plant::{AnalyticPlant, Plant};
+use prnn_cosim::master::{run_closed_loop, ControllerPorts, Experiment, MockSlave};
 use std::cell::RefCell;
 use std::collections::HashMap;
 use std::rc::Rc;
-use xtask::master::{run_closed_loop, ControllerPorts, Experiment, MockSlave};
 
 const NAMES: [&str; 7] = ["x1", "x2", "x2_dot", "x1d", "x1d_dot", "x1d_ddot", "u"];
 

@@ -9,7 +9,10 @@ use prnn_abc::plant::AnalyticPlant;
 use prnn_abc::rls::RlsMode;
 use prnn_abc::sim::{run_closed_loop, MetricsAccumulator, ReferenceSignal};
 use prnn_abc::{Controller, ControllerParams};
-use xtask::cli::{execute, exit_status, FmuSource, UserCommand};
+use prnn_cosim::cli::{execute, exit_status, FmuSource, UserCommand};
+use prnn_cosim::fmi_import::FmiVersion;
+use std::cell::Cell;
+use std::path::PathBuf;
 use xtask::package;
 
 #[derive(Parser)]
@@ -49,20 +52,49 @@ enum Command {
     ClosedLoop,
 }
 
+/// The workspace's source of FMUs for the master's commands: it packages them (once per
+/// command) into target/fmu and target/fmu/fmi3.
+#[derive(Default)]
+struct Build {
+    built: Cell<bool>,
+}
+
+impl Build {
+    fn ensure_built(&self) -> Result<()> {
+        if !self.built.get() {
+            package::build_fmu(false)?;
+            self.built.set(true);
+        }
+        Ok(())
+    }
+}
+
+impl FmuSource for Build {
+    fn packaged(&self, file: &str, version: FmiVersion) -> Result<PathBuf> {
+        self.ensure_built()?;
+        Ok(package::out_dir(version).join(file))
+    }
+
+    fn write_shipped_ssp(&self) -> Result<Vec<PathBuf>> {
+        self.ensure_built()?;
+        package::write_shipped_ssp()
+    }
+}
+
 fn main() -> std::process::ExitCode {
     exit_status(run(Cli::parse().command))
 }
 
 fn run(command: Command) -> Result<()> {
     match command {
-        Command::User(command) => execute(command, FmuSource::Build),
+        Command::User(command) => execute(command, &Build::default()),
         Command::FaultDll => {
             println!("{}", package::build_fault_dll()?.display());
             Ok(())
         }
         Command::Fmu { host_only } => {
             println!("{}", package::build_fmu(host_only)?.display());
-            for ssp in xtask::ssp::write_all()? {
+            for ssp in package::write_shipped_ssp()? {
                 println!("{}", ssp.display());
             }
             Ok(())

@@ -1,8 +1,8 @@
 //! Sweeps: sweeps/smoke.toml whole against its 4 shards merged, the merge's refusals, the batch
 //! systems' environment variables and the sample's independence of sharding.
 
+use prnn_cosim::sweep::{merge, read_rows, run, Options, Shard, Sweep};
 use std::path::{Path, PathBuf};
-use xtask::sweep::{merge, read_rows, run, Options, Shard, Sweep};
 
 fn root() -> PathBuf {
     xtask::package::workspace_root()
@@ -149,14 +149,14 @@ fn a_misspelled_controller_in_a_sweep_file_is_an_error_when_the_file_is_read() {
     let text = "[parameters]\ncontroller = [\"lqr\", \"exact-qp\", \"lqr\", \"lqrr\"]\n\
                 x1 = [0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8]\n\
                 x2 = [0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9]\n";
-    let e = format!("{:#}", xtask::sweep::Sweep::parse(text).unwrap_err());
+    let e = format!("{:#}", prnn_cosim::sweep::Sweep::parse(text).unwrap_err());
     assert!(
         e.contains("parameters.controller") && e.contains("lqrr") && e.contains("exact-qp"),
         "{e}"
     );
     let e = format!(
         "{:#}",
-        xtask::sweep::Sweep::parse("[parameters]\nplant = [\"analytic\", \"rapeir\"]\n")
+        prnn_cosim::sweep::Sweep::parse("[parameters]\nplant = [\"analytic\", \"rapeir\"]\n")
             .unwrap_err()
     );
     assert!(

@@ -1,11 +1,11 @@
 //! The shipped scenarios through the packaged PrnnAbc.fmu with both plants, against the
 //! project's requirements; scenario-file errors name the key.
 
+use prnn_cosim::fmi_import::Fmu;
+use prnn_cosim::run::run_scenario;
+use prnn_cosim::scenario::{PlantKind, Scenario};
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
-use xtask::fmi_import::Fmu;
-use xtask::run::run_scenario;
-use xtask::scenario::{PlantKind, Scenario};
 
 fn root() -> PathBuf {
     xtask::package::workspace_root()
@@ -98,7 +98,7 @@ fn an_fmu_error_stops_the_run_with_the_fmus_message() {
     let mut scenario = Scenario::load(&root().join("scenarios/regulation-0.2.toml")).unwrap();
     scenario
         .controller
-        .insert("u_min".into(), xtask::scenario::StartValue::Real(20.0));
+        .insert("u_min".into(), prnn_cosim::scenario::StartValue::Real(20.0));
     let err = run_scenario(&fmu, &scenario, "bad", PlantKind::Analytic, &[], false).unwrap_err();
     let text = format!("{err:#}");
     assert!(text.contains("fmi2ExitInitializationMode"), "{text}");
@@ -142,7 +142,7 @@ fn bad_scenario_files_give_errors_naming_the_key() {
 
 #[test]
 fn every_shipped_scenario_parses() {
-    let files = xtask::demo::scenario_files(&root().join("scenarios")).unwrap();
+    let files = prnn_cosim::demo::scenario_files(&root().join("scenarios")).unwrap();
     assert!(files.len() >= 7);
     for f in files {
         Scenario::load(&f).unwrap();

@@ -3,15 +3,15 @@
 
 use nalgebra::{Matrix2, Vector2};
 use prnn_abc::model::ModelParams;
+use prnn_cosim::controllers::{BaselineSettings, ControllerKind, Mpc, MpcSettings};
+use prnn_cosim::evaluate::evaluate;
+use prnn_cosim::linear::{dare, finite_horizon_gain, PoleLinearisation, Weights};
+use prnn_cosim::scenario::{PlantKind, Scenario};
 use std::path::PathBuf;
-use xtask::controllers::{BaselineSettings, ControllerKind, Mpc, MpcSettings};
-use xtask::evaluate::evaluate;
-use xtask::linear::{dare, finite_horizon_gain, PoleLinearisation, Weights};
-use xtask::scenario::{PlantKind, Scenario};
 
 fn scenario(file: &str) -> Scenario {
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../scenarios")
+        .join("../../scenarios")
         .join(file);
     Scenario::load(&path).unwrap()
 }
@@ -122,10 +122,14 @@ fn every_baseline_balances_the_regulation_scenarios_on_the_analytic_plant() {
 
 fn settings(bound: f64) -> BaselineSettings {
     let mut sc = scenario("regulation-0.5.toml");
-    sc.controller
-        .insert("u_min".into(), xtask::scenario::StartValue::Real(-bound));
-    sc.controller
-        .insert("u_max".into(), xtask::scenario::StartValue::Real(bound));
+    sc.controller.insert(
+        "u_min".into(),
+        prnn_cosim::scenario::StartValue::Real(-bound),
+    );
+    sc.controller.insert(
+        "u_max".into(),
+        prnn_cosim::scenario::StartValue::Real(bound),
+    );
     BaselineSettings::of(&sc).unwrap()
 }
 

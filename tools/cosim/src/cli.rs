@@ -1,8 +1,9 @@
 //! The master's user commands, shared by the `prnn-cosim` binary and `cargo xtask`: run,
 //! open-loop, ssp, demo, sweep, sweep-merge, report and bench.
 
+use crate::fmi_import::FmiVersion;
 use crate::scenario::{PlantKind, Scenario};
-use crate::{demo, fmi_import, open_loop, output, package, run, sweep};
+use crate::{demo, fmi_import, open_loop, output, run, sweep};
 use anyhow::{bail, Context, Result};
 use clap::{Subcommand, ValueEnum};
 use std::path::PathBuf;
@@ -221,14 +222,30 @@ pub fn parse_starts(starts: &[String]) -> Result<Vec<(String, String)>> {
         .collect()
 }
 
-/// Where a command without `--fmu` gets the packaged FMUs.
+/// Where a command without `--fmu` gets the packaged FMUs: the installed `prnn-cosim` finds them
+/// ([`Find`]), never building anything; `cargo xtask` packages them first.
+pub trait FmuSource {
+    /// The packaged FMU `file` (e.g. `PrnnAbc.fmu`) of FMI `version`.
+    fn packaged(&self, file: &str, version: FmiVersion) -> Result<PathBuf>;
+
+    /// Writes the shipped SSP closed loops and returns their paths: only the workspace can
+    /// (`cargo xtask ssp`); by default an error that asks for an SSP file.
+    fn write_shipped_ssp(&self) -> Result<Vec<PathBuf>> {
+        bail!(
+            "give an SSP file (`cargo xtask ssp` packages the FMUs and writes the shipped closed \
+             loops into target/ssp)"
+        )
+    }
+}
+
+/// The installed program's source of FMUs: [`find_packaged`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum FmuSource {
-    /// Build and package them first (`cargo xtask`, in the workspace).
-    Build,
-    /// Find them, never build: `$PRNN_COSIM_FMU_DIR`, else `target/fmu` of the working
-    /// directory (`prnn-cosim`, which never runs cargo).
-    Find,
+pub struct Find;
+
+impl FmuSource for Find {
+    fn packaged(&self, file: &str, version: FmiVersion) -> Result<PathBuf> {
+        find_packaged(file, version)
+    }
 }
 
 /// The environment variable naming a folder with the packaged FMUs (FMI 2.0 ones in it, FMI 3.0
@@ -238,10 +255,10 @@ pub const FMU_DIR_VAR: &str = "PRNN_COSIM_FMU_DIR";
 /// The packaged FMU `file` (e.g. `PrnnAbc.fmu`) of FMI `version`: from `$PRNN_COSIM_FMU_DIR`,
 /// else `target/fmu` of the working directory; an error that says what to pass if neither has
 /// it.
-pub fn find_packaged(file: &str, version: package::FmiVersion) -> Result<PathBuf> {
+pub fn find_packaged(file: &str, version: FmiVersion) -> Result<PathBuf> {
     let sub = |dir: PathBuf| match version {
-        package::FmiVersion::V2 => dir.join(file),
-        package::FmiVersion::V3 => dir.join("fmi3").join(file),
+        FmiVersion::V2 => dir.join(file),
+        FmiVersion::V3 => dir.join("fmi3").join(file),
     };
     let mut tried = Vec::new();
     if let Some(dir) = std::env::var_os(FMU_DIR_VAR) {
@@ -261,11 +278,10 @@ pub fn find_packaged(file: &str, version: package::FmiVersion) -> Result<PathBuf
 }
 
 /// The controller FMU: `fmu` if given, else the packaged FMI 2.0 PrnnAbc.fmu from `source`.
-fn controller_fmu(fmu: Option<PathBuf>, source: FmuSource) -> Result<PathBuf> {
-    match (fmu, source) {
-        (Some(p), _) => Ok(p),
-        (None, FmuSource::Build) => package::build_fmu(false),
-        (None, FmuSource::Find) => find_packaged("PrnnAbc.fmu", package::FmiVersion::V2),
+fn controller_fmu(fmu: Option<PathBuf>, source: &dyn FmuSource) -> Result<PathBuf> {
+    match fmu {
+        Some(p) => Ok(p),
+        None => source.packaged("PrnnAbc.fmu", FmiVersion::V2),
     }
 }
 
@@ -282,7 +298,7 @@ pub fn exit_status(result: Result<()>) -> std::process::ExitCode {
 }
 
 /// Runs a user command; without `--fmu`, the packaged FMUs come from `source`.
-pub fn execute(command: UserCommand, source: FmuSource) -> Result<()> {
+pub fn execute(command: UserCommand, source: &dyn FmuSource) -> Result<()> {
     match command {
         UserCommand::Demo {
             out,
@@ -291,10 +307,9 @@ pub fn execute(command: UserCommand, source: FmuSource) -> Result<()> {
             fmu3,
         } => {
             let fmu = controller_fmu(fmu, source)?;
-            let fmu3 = match (fmu3, source) {
-                (Some(p), _) => p,
-                (None, FmuSource::Build) => package::FmiVersion::V3.out_dir().join("PrnnAbc.fmu"),
-                (None, FmuSource::Find) => find_packaged("PrnnAbc.fmu", package::FmiVersion::V3)?,
+            let fmu3 = match fmu3 {
+                Some(p) => p,
+                None => source.packaged("PrnnAbc.fmu", FmiVersion::V3)?,
             };
             let started = std::time::Instant::now();
             let summaries = demo::run_all(&fmu, &scenarios, &PlantKind::ALL, &out, Some(&fmu3))?;
@@ -490,13 +505,7 @@ pub fn execute(command: UserCommand, source: FmuSource) -> Result<()> {
             no_initial_exchange,
         } => {
             let Some(file) = file else {
-                anyhow::ensure!(
-                    source == FmuSource::Build,
-                    "give an SSP file (`cargo xtask ssp` packages the FMUs and writes the \
-                     shipped closed loops into target/ssp)"
-                );
-                package::build_fmu(false)?;
-                for ssp in crate::ssp::write_all()? {
+                for ssp in source.write_shipped_ssp()? {
                     println!("wrote {}", ssp.display());
                 }
                 return Ok(());

@@ -4,7 +4,6 @@
 //! interface whatever the version. The FMU's messages reach the user through a logger; an error
 //! status becomes an `Err` carrying the FMU's message.
 
-use crate::package::FmiVersion;
 use anyhow::{anyhow, bail, Context, Result};
 use fmi_export::fmi2::types::*;
 use fmi_export::fmi3::types as t3;
@@ -14,6 +13,41 @@ use std::ffi::{c_char, c_void, CStr, CString};
 use std::path::{Path, PathBuf};
 use std::str::FromStr;
 use std::sync::Mutex;
+
+/// An FMI version.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FmiVersion {
+    /// FMI 2.0.
+    V2,
+    /// FMI 3.0.
+    V3,
+}
+
+impl FmiVersion {
+    /// "2.0" or "3.0".
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::V2 => "2.0",
+            Self::V3 => "3.0",
+        }
+    }
+}
+
+/// The platform folder of `binaries/` for this machine in FMI `version`, and the library's
+/// file suffix. On aarch64 Linux, which FMI 2.0 names no folder for, both versions use FMI
+/// 3.0's `aarch64-linux` (the packaged FMUs carry their ARM binaries there).
+pub fn platform_of(version: FmiVersion) -> Result<(&'static str, &'static str)> {
+    let v2 = version == FmiVersion::V2;
+    match (std::env::consts::OS, std::env::consts::ARCH) {
+        ("linux", "x86_64") => Ok((if v2 { "linux64" } else { "x86_64-linux" }, "so")),
+        ("linux", "x86") => Ok((if v2 { "linux32" } else { "x86-linux" }, "so")),
+        ("linux", "aarch64") => Ok(("aarch64-linux", "so")),
+        ("macos", "aarch64") if !v2 => Ok(("aarch64-darwin", "dylib")),
+        ("macos", _) => Ok((if v2 { "darwin64" } else { "x86_64-darwin" }, "dylib")),
+        ("windows", "x86_64") => Ok((if v2 { "win64" } else { "x86_64-windows" }, "dll")),
+        (os, arch) => bail!("no FMI platform folder for {os}/{arch}"),
+    }
+}
 
 /// A message the FMU sent to the logger.
 #[derive(Debug, Clone, PartialEq)]
@@ -504,6 +538,126 @@ mod enumerations {
     }
 }
 
+/// The unit of each real variable, the same for both versions: FMI 2.0 `ScalarVariable/Real @unit`
+/// (or its `declaredType`'s `SimpleType/Real @unit`), FMI 3.0 `Float64 @unit` (or its
+/// `declaredType`'s `Float64Type @unit`).
+mod units {
+    use anyhow::{anyhow, Result};
+    use serde::Deserialize;
+    use std::collections::BTreeMap;
+
+    #[derive(Deserialize)]
+    struct Root {
+        #[serde(rename = "TypeDefinitions", default)]
+        types: Types,
+        #[serde(rename = "ModelVariables", default)]
+        variables: Variables,
+    }
+
+    #[derive(Deserialize, Default)]
+    struct Types {
+        #[serde(rename = "$value", default)]
+        types: Vec<TypeDef>,
+    }
+
+    #[derive(Deserialize)]
+    enum TypeDef {
+        SimpleType(SimpleType),
+        Float64Type(Unit3),
+        #[serde(other)]
+        Other,
+    }
+
+    #[derive(Deserialize)]
+    struct SimpleType {
+        #[serde(rename = "@name")]
+        name: String,
+        #[serde(rename = "Real")]
+        real: Option<Real2>,
+    }
+
+    #[derive(Deserialize)]
+    struct Real2 {
+        #[serde(rename = "@unit")]
+        unit: Option<String>,
+        #[serde(rename = "@declaredType")]
+        declared_type: Option<String>,
+    }
+
+    #[derive(Deserialize)]
+    struct Unit3 {
+        #[serde(rename = "@name")]
+        name: String,
+        #[serde(rename = "@unit")]
+        unit: Option<String>,
+        #[serde(rename = "@declaredType")]
+        declared_type: Option<String>,
+    }
+
+    #[derive(Deserialize, Default)]
+    struct Variables {
+        #[serde(rename = "$value", default)]
+        variables: Vec<Var>,
+    }
+
+    #[derive(Deserialize)]
+    enum Var {
+        ScalarVariable(Scalar2),
+        Float64(Unit3),
+        #[serde(other)]
+        Other,
+    }
+
+    #[derive(Deserialize)]
+    struct Scalar2 {
+        #[serde(rename = "@name")]
+        name: String,
+        #[serde(rename = "Real")]
+        real: Option<Real2>,
+    }
+
+    /// `{variable name: unit}` for every real variable of `xml` that has a unit.
+    pub fn unit_by_variable(xml: &str) -> Result<BTreeMap<String, String>> {
+        let root: Root = quick_xml::de::from_str(xml).map_err(|e| anyhow!("{e}"))?;
+        let mut declared = BTreeMap::new();
+        for t in root.types.types {
+            match t {
+                TypeDef::SimpleType(SimpleType {
+                    name,
+                    real: Some(Real2 { unit: Some(u), .. }),
+                }) => {
+                    declared.insert(name, u);
+                }
+                TypeDef::Float64Type(Unit3 {
+                    name,
+                    unit: Some(u),
+                    ..
+                }) => {
+                    declared.insert(name, u);
+                }
+                _ => {}
+            }
+        }
+        let mut out = BTreeMap::new();
+        for v in root.variables.variables {
+            let (name, unit, declared_type) = match v {
+                Var::ScalarVariable(Scalar2 {
+                    name,
+                    real: Some(r),
+                }) => (name, r.unit, r.declared_type),
+                Var::Float64(f) => (f.name, f.unit, f.declared_type),
+                _ => continue,
+            };
+            if let Some(unit) =
+                unit.or_else(|| declared_type.and_then(|d| declared.get(&d).cloned()))
+            {
+                out.insert(name, unit);
+            }
+        }
+        Ok(out)
+    }
+}
+
 /// The root element's `fmiVersion`, read before the version's own parser runs.
 #[derive(serde::Deserialize)]
 struct Root {
@@ -527,6 +681,8 @@ pub struct Fmu {
     pub variables: Vec<ImportedVariable>,
     /// The items (name, value) of each enumeration variable's declared type, by variable name.
     pub enumerations: std::collections::BTreeMap<String, Vec<(String, i64)>>,
+    /// The unit of each real variable that has one, by variable name.
+    pub units: std::collections::BTreeMap<String, String>,
     api: Api,
     _library: Library,
     dir: tempfile::TempDir,
@@ -547,7 +703,7 @@ impl Fmu {
             std::fs::File::open(path).with_context(|| format!("opening {}", path.display()))?;
         zip::ZipArchive::new(file)
             .and_then(|mut z| z.extract(dir.path()))
-            .map_err(|e| crate::output::unzip_error(path, e))?;
+            .map_err(|e| crate::archive::unzip_error(path, e))?;
         let xml = std::fs::read_to_string(dir.path().join("modelDescription.xml"))
             .with_context(|| format!("{}: reading modelDescription.xml", path.display()))?;
         let root: Root = quick_xml::de::from_str(&xml).map_err(|e| {
@@ -583,6 +739,8 @@ impl Fmu {
         .with_context(|| format!("{}: reading modelDescription.xml", path.display()))?;
         let enumerations = enumerations::items_by_variable(&xml, version)
             .with_context(|| format!("{}: reading the enumeration types", path.display()))?;
+        let units = units::unit_by_variable(&xml)
+            .with_context(|| format!("{}: reading the units", path.display()))?;
         let binary = binary_path(dir.path(), version, &model_identifier)?;
         // SAFETY: loading a shared library runs its initialisers; an FMU is trusted code.
         let library = unsafe { Library::new(&binary) }
@@ -597,6 +755,7 @@ impl Fmu {
             token,
             variables,
             enumerations,
+            units,
             api,
             _library: library,
             dir,
@@ -828,7 +987,7 @@ extern "C" {
 }
 
 fn binary_path(dir: &Path, version: FmiVersion, id: &str) -> Result<PathBuf> {
-    let (platform, suffix) = crate::package::platform_of(version)?;
+    let (platform, suffix) = platform_of(version)?;
     let path = dir
         .join("binaries")
         .join(platform)

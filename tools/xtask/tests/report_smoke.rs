@@ -2,8 +2,8 @@
 //! file it promises, one results row per scenario, controller and plant, and the properties the
 //! rows must have whatever the numbers.
 
+use prnn_cosim::report::{run, Options};
 use std::collections::BTreeSet;
-use xtask::report::{run, Options};
 
 #[test]
 fn a_small_report_has_every_row_figure_and_section() {

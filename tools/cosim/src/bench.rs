@@ -180,7 +180,12 @@ pub fn run(fmu: &Path, sweep: Option<&Path>, python: Option<&Path>) -> Result<()
         "PrnnAbc.so (FMI 2.0) through the importer: set 5, get u, doStep",
         dl_ns,
     ));
-    let fmu3_path = crate::package::FmiVersion::V3.out_dir().join("PrnnAbc.fmu");
+    // The FMI 3.0 FMU packaged beside the FMI 2.0 one (`<dir>/fmi3/`), if there is one.
+    let fmu3_path = fmu_path
+        .parent()
+        .unwrap_or(Path::new("."))
+        .join("fmi3")
+        .join("PrnnAbc.fmu");
     if fmu3_path.is_file() {
         let fmu3 = Fmu::load(&fmu3_path)?;
         let mut inst = fmu3.instantiate("bench3", false)?;
@@ -246,7 +251,7 @@ pub fn run(fmu: &Path, sweep: Option<&Path>, python: Option<&Path>) -> Result<()
     );
     let python = python
         .map(Path::to_path_buf)
-        .unwrap_or_else(|| crate::package::workspace_root().join(".venv/bin/python"));
+        .unwrap_or_else(|| Path::new(".venv/bin/python").to_path_buf());
     if python.exists() {
         let fmpy_us = fmpy_period_us(&python, fmu_path, 20_000)?;
         println!(
@@ -313,10 +318,16 @@ pub fn master_period_us(fmu: &Fmu) -> Result<f64> {
     Ok(samples[2])
 }
 
+/// `tools/scripts/bench_fmpy.py`: fmpy driving an FMU with a Python plant.
+const BENCH_FMPY: &str = include_str!("../../scripts/bench_fmpy.py");
+
 /// Microseconds per period of fmpy driving `fmu` with a Python plant (`bench_fmpy.py`).
 pub fn fmpy_period_us(python: &Path, fmu: &Path, periods: u64) -> Result<f64> {
     use anyhow::Context;
-    let script = crate::package::workspace_root().join("tools/scripts/bench_fmpy.py");
+    // The script travels inside the binary, so that an installed prnn-cosim needs no checkout.
+    let dir = tempfile::tempdir()?;
+    let script = dir.path().join("bench_fmpy.py");
+    std::fs::write(&script, BENCH_FMPY)?;
     let out = std::process::Command::new(python)
         .arg(&script)
         .arg(fmu)
@@ -431,7 +442,7 @@ pub fn anchors(
     let harness = compile("fmu_period.c", "fmu_period", &["-lm", "-ldl"])?;
     let imported = Fmu::load(fmu)?;
     anyhow::ensure!(
-        imported.version == crate::package::FmiVersion::V2,
+        imported.version == crate::fmi_import::FmiVersion::V2,
         "{}: the C harness drives an FMI 2.0 FMU",
         fmu.display()
     );
@@ -523,8 +534,8 @@ pub fn anchors(
     Ok(())
 }
 
-/// The workspace venv's Python (`.venv/bin/python`), if it exists.
+/// The Python of the working directory's venv (`.venv/bin/python`), if it exists.
 pub fn default_python() -> Option<std::path::PathBuf> {
-    let p = crate::package::workspace_root().join(".venv/bin/python");
+    let p = Path::new(".venv/bin/python").to_path_buf();
     p.exists().then_some(p)
 }

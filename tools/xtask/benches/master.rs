@@ -3,11 +3,11 @@
 //! each baseline. Divide by 1,000 for the cost of a period.
 
 use criterion::{criterion_group, criterion_main, Criterion};
+use prnn_cosim::controllers::ControllerKind;
+use prnn_cosim::evaluate::evaluate;
+use prnn_cosim::fmi_import::Fmu;
+use prnn_cosim::sweep::Sweep;
 use std::hint::black_box;
-use xtask::controllers::ControllerKind;
-use xtask::evaluate::evaluate;
-use xtask::fmi_import::Fmu;
-use xtask::sweep::Sweep;
 
 fn runs(c: &mut Criterion) {
     let fmu = Fmu::load(&xtask::package::build_fmu(false).expect("packaging the FMU")).unwrap();
