@@ -214,11 +214,8 @@ def assert_all_equal(results, what):
 
 @pytest.mark.parametrize("model", MODELS)
 def test_the_reference_input_gives_the_same_bits_on_every_platform(model, harnesses, binaries):
-    columns = {}
-
     def make(version, platform, kind, job):
-        columns[version] = reference_job(model, version, binaries[(model, version, platform)],
-                                         kind, job)
+        reference_job(model, version, binaries[(model, version, platform)], kind, job)
 
     results = run_everywhere(harnesses, make, model)
     assert_all_equal(results, model)
