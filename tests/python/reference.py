@@ -156,8 +156,9 @@ def rls_regressor(y, x1, x2, u, g):
 class Estimator:
     """RLS in mode 0 (off), 1 (paper: all three parameters, ERRATA 15-16 with forgetting mu),
     2 (robust: theta1 frozen, theta2 and theta3 projected onto their boxes, trace of M at most its
-    initial value) or 3 (robust plus the disturbance d as a fourth parameter with regressor
-    1 - 3/4 theta1 cos^2 x1 and a random walk of variance rate q: M_dd += q h before each update).
+    initial value), 3 (robust plus the disturbance d as a fourth parameter with regressor
+    1 - 3/4 theta1 cos^2 x1 and a random walk of variance rate q: M_dd += q h before each update)
+    or 4 (the disturbance of mode 3 alone: theta held at the model, trace of M at most p0).
 
     The state is z = [theta1, theta2, theta3, d] with covariance M (4x4)."""
 
@@ -166,7 +167,8 @@ class Estimator:
         self.mode, self.mu, self.q, self.g = mode, mu, q, g
         self.box2, self.box3 = box2, box3
         self.z = np.array([theta0[0], theta0[1], theta0[2], 0.0])
-        adapted = {0: [0, 0, 0, 0], 1: [1, 1, 1, 0], 2: [0, 1, 1, 0], 3: [0, 1, 1, 1]}[mode]
+        adapted = {0: [0, 0, 0, 0], 1: [1, 1, 1, 0], 2: [0, 1, 1, 0], 3: [0, 1, 1, 1],
+                   4: [0, 0, 0, 1]}[mode]
         self.M = np.diag(np.array(adapted, dtype=float) * p0)
         self.max_trace = np.trace(self.M)
         self.prev = None
@@ -192,15 +194,16 @@ class Estimator:
             return
         phi = np.append(pi, 1.0 - 0.75 * self.z[0] * cos(x1) ** 2)
         M = self.M.copy()
-        if self.mode == 3:
+        if self.mode in (3, 4):
             M[3, 3] += self.q * h
         e = y - phi @ self.z
         gain = M @ phi / (self.mu + phi @ M @ phi)
         z = self.z + gain * e
         M = (M - np.outer(gain, phi @ M)) / self.mu
-        if self.mode >= 2:
+        if self.mode in (2, 3):
             z[1] = min(max(z[1], self.box2[0]), self.box2[1])
             z[2] = min(max(z[2], self.box3[0]), self.box3[1])
+        if self.mode >= 2:
             tr = np.trace(M)
             if tr > self.max_trace:
                 M *= self.max_trace / tr

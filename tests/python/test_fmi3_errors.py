@@ -321,7 +321,7 @@ def test_huge_inputs_keep_outputs_finite_and_u_within_its_bounds(make_slave3, vr
     inputs = ["x1", "x2", "x2_dot", "x1d", "x1d_dot", "x1d_ddot"]
     out = ["u", "u_prnn", "u_qp", "phi", "S1", "S2", "V", "theta1_hat", "theta2_hat",
            "theta3_hat", "d_hat"]
-    for mode in range(4):
+    for mode in range(5):
         for source in range(2):
             s = make_slave3().slave
             s.enterInitializationMode(startTime=0.0)

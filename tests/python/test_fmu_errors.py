@@ -133,7 +133,7 @@ def test_modes_are_enumerations_with_named_items_set_through_the_integer_setter(
     types = {t.name: t for t in md.typeDefinitions}
     by_name = {v.name: v for v in md.modelVariables}
     for name, type_name, items in [
-        ("rls_mode", "RlsMode", ["off", "paper", "robust", "disturbance"]),
+        ("rls_mode", "RlsMode", ["off", "paper", "robust", "disturbance", "disturbance_only"]),
         ("acceleration_source", "AccelerationSource", ["finite_difference", "measured"]),
         ("phi_start", "PhiStart", ["zero", "warm"]),
     ]:

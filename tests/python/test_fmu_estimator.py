@@ -20,7 +20,7 @@ def theta_of(m_c, m, l):
     return np.array([m / (m_c + m), 1.0 / l, 1.0 / (l * (m_c + m))])
 
 
-CASES = [(mode, source, 1.0) for mode in [0, 1, 2, 3] for source in [0, 1]]
+CASES = [(mode, source, 1.0) for mode in [0, 1, 2, 3, 4] for source in [0, 1]]
 # With forgetting the covariance grows in the directions without excitation, so the trace bound
 # of the projecting modes acts.
 CASES += [(2, 0, 0.98), (3, 0, 0.995), (3, 1, 0.995)]

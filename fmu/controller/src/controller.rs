@@ -27,21 +27,10 @@
 use crate::backstepping::{self, BacksteppingTerms, Reference};
 use crate::error::{ParamError, Rule};
 use crate::model::{a_from_theta, b_from_theta, ModelParams, PoleState, Theta};
+pub use crate::observer::{AccelerationSource, Sample};
 use crate::prnn;
 use crate::qp::Qp;
-use crate::rls::{regressor_at, Rls, RlsParams};
-
-/// Where the estimator takes the angular acceleration `x2'` from (ERRATA B.6).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub enum AccelerationSource {
-    /// `(x2(t) - x2(t-h)) / h` over the actual last step, with the regressor at the midpoint
-    /// state and the force that acted over that step (the default).
-    #[default]
-    FiniteDifference = 0,
-    /// The measured input `x2_dot`, with the regressor at the current state and the force held
-    /// over the last step.
-    Measured = 1,
-}
+use crate::rls::{Rls, RlsParams};
 
 /// The initial value of the network state `phi` (ERRATA B.1).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -238,19 +227,6 @@ pub struct Outputs {
     pub d_hat: f64,
 }
 
-/// The sample remembered for the next estimator update.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Sample {
-    /// Pole angle in rad.
-    pub x1: f64,
-    /// Pole angular velocity in rad/s.
-    pub x2: f64,
-    /// Force applied from this sample on, in N.
-    pub u: f64,
-    /// Length of the step that followed the sample, in s.
-    pub h: f64,
-}
-
 /// The controller: parameters and the complete dynamic state.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Controller {
@@ -345,21 +321,13 @@ impl Controller {
         let inputs = &inputs.saturated();
         let u = qp.project(prnn::raw_output(self.phi, qp));
         self.phi = prnn::flow(self.phi, qp, self.params.prnn_rate, h);
-        if let Some(prev) = self.previous {
-            let g = self.params.model.g;
-            let (y, x1r, x2r) = match self.params.acceleration_source {
-                AccelerationSource::FiniteDifference => (
-                    (inputs.x2 - prev.x2) / prev.h,
-                    0.5 * (inputs.x1 + prev.x1),
-                    0.5 * (inputs.x2 + prev.x2),
-                ),
-                AccelerationSource::Measured => (inputs.x2_dot, inputs.x1, inputs.x2),
-            };
-            // One sin_cos for both regressors (the same values as computing each on its own).
-            let (s, c) = crate::math::sin_cos(x1r);
-            let pi = regressor_at(y, s, c, x2r, prev.u, g);
-            self.rls.update_at(y, &pi, c, prev.h);
-        }
+        crate::observer::update(
+            &mut self.rls,
+            self.previous.as_ref(),
+            self.params.acceleration_source,
+            self.params.model.g,
+            inputs,
+        );
         self.previous = Some(Sample {
             x1: inputs.x1,
             x2: inputs.x2,

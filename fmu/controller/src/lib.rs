@@ -17,6 +17,7 @@ pub mod error;
 pub mod limits;
 pub mod math;
 pub mod model;
+pub mod observer;
 pub mod plant;
 pub mod prnn;
 pub mod qp;

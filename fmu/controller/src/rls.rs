@@ -64,16 +64,23 @@ pub enum RlsMode {
     /// law adds to `A-hat` (beyond the paper; see the module documentation). The default.
     #[default]
     Disturbance = 3,
+    /// The disturbance estimate of [`RlsMode::Disturbance`] alone, with the parameters held at
+    /// the model: the same random walk, `q` and `p0`, the same regressor `pi_d`; only `d-hat`
+    /// adapts (beyond the paper). It is the disturbance observer every controller can use (see
+    /// [`crate::observer::DisturbanceObserver`]).
+    DisturbanceOnly = 4,
 }
 
 impl RlsMode {
-    /// The mode for its integer code (0 off, 1 paper, 2 robust, 3 disturbance).
+    /// The mode for its integer code (0 off, 1 paper, 2 robust, 3 disturbance, 4 disturbance
+    /// only).
     pub fn from_code(code: i32) -> Option<Self> {
         match code {
             0 => Some(Self::Off),
             1 => Some(Self::Paper),
             2 => Some(Self::Robust),
             3 => Some(Self::Disturbance),
+            4 => Some(Self::DisturbanceOnly),
             _ => None,
         }
     }
@@ -82,6 +89,20 @@ impl RlsMode {
     /// and the disturbance mode).
     pub fn projects(self) -> bool {
         matches!(self, Self::Robust | Self::Disturbance)
+    }
+
+    /// Whether `d-hat` is estimated (the disturbance modes).
+    pub fn estimates_disturbance(self) -> bool {
+        matches!(self, Self::Disturbance | Self::DisturbanceOnly)
+    }
+
+    /// Whether the trace of the covariance is held at or below its initial value (every mode
+    /// but the paper's and off).
+    pub fn bounds_covariance(self) -> bool {
+        matches!(
+            self,
+            Self::Robust | Self::Disturbance | Self::DisturbanceOnly
+        )
     }
 }
 
@@ -208,6 +229,7 @@ impl Rls {
             RlsMode::Paper => [1.0, 1.0, 1.0, 0.0],
             RlsMode::Robust => [0.0, 1.0, 1.0, 0.0],
             RlsMode::Disturbance => [0.0, 1.0, 1.0, 1.0],
+            RlsMode::DisturbanceOnly => [0.0, 0.0, 0.0, 1.0],
         };
         Self {
             params,
@@ -217,10 +239,11 @@ impl Rls {
         }
     }
 
-    /// The largest trace the covariance may reach in the projecting modes: its initial trace.
+    /// The largest trace the covariance may reach in the bounded modes: its initial trace.
     fn max_trace(&self) -> f64 {
         match self.params.mode {
             RlsMode::Disturbance => 3.0 * self.params.p0,
+            RlsMode::DisturbanceOnly => self.params.p0,
             _ => 2.0 * self.params.p0,
         }
     }
@@ -252,6 +275,7 @@ impl Rls {
             RlsMode::Paper => self.update_block([0, 1, 2], pi, pi_d, error, h),
             RlsMode::Robust => self.update_block([1, 2], pi, pi_d, error, h),
             RlsMode::Disturbance => self.update_block([1, 2, 3], pi, pi_d, error, h),
+            RlsMode::DisturbanceOnly => self.update_block([3], pi, pi_d, error, h),
         }
         error
     }
@@ -268,7 +292,7 @@ impl Rls {
     ) {
         let mode = self.params.mode;
         let mut prior = self.cov;
-        if mode == RlsMode::Disturbance {
+        if mode.estimates_disturbance() {
             prior[(3, 3)] += self.params.disturbance_drift * h;
         }
         let phi = [pi[0], pi[1], pi[2], pi_d];
@@ -313,6 +337,8 @@ impl Rls {
             let p = &self.params;
             theta[1] = theta[1].clamp(p.theta2_min, p.theta2_max);
             theta[2] = theta[2].clamp(p.theta3_min, p.theta3_max);
+        }
+        if mode.bounds_covariance() {
             let mut trace = 0.0;
             for i in idx {
                 trace += cov[(i, i)];
@@ -351,7 +377,7 @@ mod full_update {
                 return error;
             }
             let mut prior = self.cov;
-            if mode == RlsMode::Disturbance {
+            if mode.estimates_disturbance() {
                 prior[(3, 3)] += self.params.disturbance_drift * h;
             }
             let phi = Vector4::new(pi[0], pi[1], pi[2], pi_d);
@@ -372,6 +398,8 @@ mod full_update {
                 let p = &self.params;
                 theta[1] = theta[1].clamp(p.theta2_min, p.theta2_max);
                 theta[2] = theta[2].clamp(p.theta3_min, p.theta3_max);
+            }
+            if mode.bounds_covariance() {
                 let trace = cov.trace();
                 if trace > self.max_trace() {
                     cov *= self.max_trace() / trace;
@@ -391,7 +419,12 @@ mod full_update {
 
     #[test]
     fn the_adapted_block_update_equals_the_full_one_to_the_bit() {
-        for mode in [RlsMode::Paper, RlsMode::Robust, RlsMode::Disturbance] {
+        for mode in [
+            RlsMode::Paper,
+            RlsMode::Robust,
+            RlsMode::Disturbance,
+            RlsMode::DisturbanceOnly,
+        ] {
             let params = RlsParams {
                 mode,
                 ..RlsParams::default()

@@ -32,7 +32,7 @@ pub enum Access {
 /// The Integer parameters.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum IntParam {
-    /// `rls_mode`: 0 off, 1 paper, 2 robust, 3 disturbance.
+    /// `rls_mode`: 0 off, 1 paper, 2 robust, 3 disturbance, 4 disturbance only.
     RlsMode,
     /// `acceleration_source`: 0 finite difference, 1 the input `x2_dot`.
     AccelerationSource,
@@ -92,6 +92,11 @@ pub static RLS_MODE: EnumType = EnumType {
             name: "disturbance",
             value: 3,
             description: "robust plus a random-walk estimate of the disturbance, used by the law (beyond the paper)",
+        },
+        EnumItem {
+            name: "disturbance_only",
+            value: 4,
+            description: "the disturbance estimate of mode disturbance alone, the parameters held at the model (beyond the paper)",
         },
     ],
 };

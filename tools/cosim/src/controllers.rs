@@ -1,20 +1,29 @@
 //! One controller interface for the master, [`ControlLaw`], and the controllers behind it:
-//! PRNN-ABC through its packaged FMU and four baselines computed in the master.
+//! PRNN-ABC through its packaged FMU and the baselines computed in the master, grouped by what
+//! they know ([`Knowledge`]).
 //!
-//! | name | law |
-//! |---|---|
-//! | `prnn-abc` | the FMU with its default estimator, the disturbance RLS (`rls_mode = 3`) |
-//! | `prnn-abc-robust` | the FMU with the robust estimator (`rls_mode = 2`) |
-//! | `prnn-abc-paper-rls` | the FMU with the paper's estimator (`rls_mode = 1`, eq. 36-40, ERRATA 14-16) |
-//! | `prnn-abc-no-rls` | the FMU without adaptation (`rls_mode = 0`) |
-//! | `exact-qp` | `clip(-P/Q)`, the exact QP minimiser the network converges to (eq. 19-23, ERRATA B.3) |
-//! | `saturated-backstepping` | `clip(-E/B)`, the QP's minimiser for `R = 0` (ERRATA 11, B.3) |
-//! | `lqr` | `u = clip(u_ff - K z)` on the linearised pole, `K` from the discrete Riccati equation |
-//! | `mpc` | constrained linear MPC on the same model, Clarabel every period (see [`Mpc`]) |
+//! | name | knows | law |
+//! |---|---|---|
+//! | `prnn-abc-no-rls` | fixed model | the FMU without adaptation (`rls_mode = 0`) |
+//! | `exact-qp` | fixed model | `clip(-P/Q)`, the exact QP minimiser the network converges to (eq. 19-23, ERRATA B.3) |
+//! | `saturated-backstepping` | fixed model | `clip(-E/B)`, the QP's minimiser for `R = 0` (ERRATA 11, B.3) |
+//! | `lqr` | fixed model | `u = clip(u_ff - K z)` on the linearised pole, `K` from the discrete Riccati equation |
+//! | `mpc` | fixed model | constrained linear MPC on the same model, Clarabel every period (see [`Mpc`]) |
+//! | `prnn-abc-dob` | + disturbance estimate | the FMU with the disturbance estimate alone (`rls_mode = 4`) |
+//! | `exact-qp-dob` | + disturbance estimate | `exact-qp` with `A + d-hat` |
+//! | `lqr-dob` | + disturbance estimate | `lqr` with the feedforward `-d-hat / b` |
+//! | `mpc-dob` | + disturbance estimate | offset-free `mpc`: its prediction carries `d-hat` |
+//! | `prnn-abc` | + parameter adaptation | the FMU's default, the disturbance RLS (`rls_mode = 3`): `d-hat` and `theta2`, `theta3` |
+//! | `prnn-abc-robust` | + parameter adaptation | the FMU with the robust estimator (`rls_mode = 2`), no `d-hat` |
+//! | `prnn-abc-paper-rls` | + parameter adaptation | the FMU with the paper's estimator (`rls_mode = 1`, eq. 36-40, ERRATA 14-16), no `d-hat` |
 //!
 //! The baselines use the controller's model as the scenario gives it (the `[controller]` keys
 //! `g`, `m_c`, `m`, `l`, the gains `c1`, `c2`, the weights `T`, `R` and the bounds `u_min`,
-//! `u_max`; missing keys take the FMU's defaults) and never adapt it.
+//! `u_max`; missing keys take the FMU's defaults) and never adapt it. The `-dob` baselines take
+//! `d-hat` from [`prnn_abc::observer::DisturbanceObserver`], the disturbance estimate of
+//! `rls_mode = 3` with the parameters held at the model (the same code, random walk, `q`, `p0`
+//! and acceleration source: the `[controller]` keys `rls_disturbance_drift`, `rls_p0`,
+//! `acceleration_source`).
 
 use crate::fmi_import::{Fmu, Instance};
 use crate::linear::{dare, Discrete, PoleLinearisation, Weights};
@@ -27,8 +36,10 @@ use clarabel::solver::{
 use nalgebra::{DMatrix, DVector, RowVector2, Vector2};
 use prnn_abc::backstepping::{self, Reference};
 use prnn_abc::model::{CartPoleState, ModelParams, PoleState};
+use prnn_abc::observer::DisturbanceObserver;
 use prnn_abc::qp::Qp;
-use prnn_abc::ControllerParams;
+use prnn_abc::rls::RlsParams;
+use prnn_abc::{AccelerationSource, ControllerParams};
 
 /// What a controller sees at a communication point.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -83,20 +94,86 @@ pub enum ControllerKind {
     Lqr,
     /// Constrained linear MPC.
     Mpc,
+    /// The FMU with the disturbance estimate alone.
+    PrnnAbcDob,
+    /// `clip(-P/Q)` with `A + d-hat`.
+    ExactQpDob,
+    /// The LQR with the disturbance feedforward.
+    LqrDob,
+    /// Offset-free MPC.
+    MpcDob,
+}
+
+/// What a controller knows beyond the fixed model it is given: the report's groups.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Knowledge {
+    /// The fixed model only.
+    FixedModel,
+    /// The fixed model plus the disturbance estimate `d-hat`.
+    DisturbanceEstimate,
+    /// Adapted model parameters (with `d-hat` in `prnn-abc`).
+    ParameterAdaptation,
+}
+
+impl Knowledge {
+    /// The groups in the report's order.
+    pub const ALL: [Knowledge; 3] = [
+        Self::FixedModel,
+        Self::DisturbanceEstimate,
+        Self::ParameterAdaptation,
+    ];
+
+    /// The group's heading.
+    pub fn title(self) -> &'static str {
+        match self {
+            Self::FixedModel => "fixed model",
+            Self::DisturbanceEstimate => "fixed model + disturbance estimate",
+            Self::ParameterAdaptation => "parameter adaptation",
+        }
+    }
 }
 
 impl ControllerKind {
-    /// Every controller, in the report's order.
-    pub const ALL: [ControllerKind; 8] = [
-        Self::PrnnAbc,
-        Self::PrnnAbcRobust,
-        Self::PrnnAbcPaperRls,
+    /// Every controller, in the report's order (by [`Knowledge`]).
+    pub const ALL: [ControllerKind; 12] = [
         Self::PrnnAbcNoRls,
         Self::ExactQp,
         Self::SaturatedBackstepping,
         Self::Lqr,
         Self::Mpc,
+        Self::PrnnAbcDob,
+        Self::ExactQpDob,
+        Self::LqrDob,
+        Self::MpcDob,
+        Self::PrnnAbc,
+        Self::PrnnAbcRobust,
+        Self::PrnnAbcPaperRls,
     ];
+
+    /// What it knows.
+    pub fn knowledge(self) -> Knowledge {
+        match self {
+            Self::PrnnAbcNoRls
+            | Self::ExactQp
+            | Self::SaturatedBackstepping
+            | Self::Lqr
+            | Self::Mpc => Knowledge::FixedModel,
+            Self::PrnnAbcDob | Self::ExactQpDob | Self::LqrDob | Self::MpcDob => {
+                Knowledge::DisturbanceEstimate
+            }
+            Self::PrnnAbc | Self::PrnnAbcRobust | Self::PrnnAbcPaperRls => {
+                Knowledge::ParameterAdaptation
+            }
+        }
+    }
+
+    /// Whether it uses a disturbance estimate `d-hat` (the `-dob` controllers and `prnn-abc`).
+    pub fn estimates_disturbance(self) -> bool {
+        matches!(
+            self,
+            Self::PrnnAbc | Self::PrnnAbcDob | Self::ExactQpDob | Self::LqrDob | Self::MpcDob
+        )
+    }
 
     /// Its name in files and on the command line.
     pub fn name(self) -> &'static str {
@@ -109,6 +186,10 @@ impl ControllerKind {
             Self::SaturatedBackstepping => "saturated-backstepping",
             Self::Lqr => "lqr",
             Self::Mpc => "mpc",
+            Self::PrnnAbcDob => "prnn-abc-dob",
+            Self::ExactQpDob => "exact-qp-dob",
+            Self::LqrDob => "lqr-dob",
+            Self::MpcDob => "mpc-dob",
         }
     }
 
@@ -119,6 +200,7 @@ impl ControllerKind {
             Self::PrnnAbcRobust => Some(2),
             Self::PrnnAbcPaperRls => Some(1),
             Self::PrnnAbcNoRls => Some(0),
+            Self::PrnnAbcDob => Some(4),
             _ => None,
         }
     }
@@ -168,6 +250,11 @@ pub struct BaselineSettings {
     pub u_min: f64,
     /// Upper force bound in N.
     pub u_max: f64,
+    /// The estimator settings the disturbance observer takes its random walk
+    /// (`rls_disturbance_drift`, 1/s) and initial variance (`rls_p0`) from.
+    pub rls: RlsParams,
+    /// Where the disturbance observer's acceleration comes from (`acceleration_source`).
+    pub acceleration_source: AccelerationSource,
 }
 
 impl BaselineSettings {
@@ -184,6 +271,18 @@ impl BaselineSettings {
                 }
             }
         };
+        let acceleration_source = match scenario.controller.get("acceleration_source") {
+            None => d.acceleration_source,
+            Some(StartValue::Integer(0)) => AccelerationSource::FiniteDifference,
+            Some(StartValue::Integer(1)) => AccelerationSource::Measured,
+            Some(StartValue::Item(name)) if name == "finite_difference" => {
+                AccelerationSource::FiniteDifference
+            }
+            Some(StartValue::Item(name)) if name == "measured" => AccelerationSource::Measured,
+            Some(v) => bail!(
+                "controller.acceleration_source = {v}: use 0 (finite_difference) or 1 (measured)"
+            ),
+        };
         let s = Self {
             model: ModelParams {
                 g: num("g", d.model.g)?,
@@ -197,6 +296,12 @@ impl BaselineSettings {
             r: num("R", d.r)?,
             u_min: num("u_min", d.u_min)?,
             u_max: num("u_max", d.u_max)?,
+            rls: RlsParams {
+                p0: num("rls_p0", d.rls.p0)?,
+                disturbance_drift: num("rls_disturbance_drift", d.rls.disturbance_drift)?,
+                ..d.rls
+            },
+            acceleration_source,
         };
         if s.u_min >= s.u_max {
             bail!("controller.u_max = {}: must be > u_min", s.u_max);
@@ -204,6 +309,9 @@ impl BaselineSettings {
         s.model
             .validate()
             .map_err(|e| anyhow::anyhow!("controller model: {e}"))?;
+        s.rls
+            .validate(&|_| false)
+            .map_err(|e| anyhow::anyhow!("controller: {e}"))?;
         Ok(s)
     }
 
@@ -211,35 +319,91 @@ impl BaselineSettings {
         u.clamp(self.u_min, self.u_max)
     }
 
-    /// The backstepping terms and `B` of the controller's model at a measurement.
-    fn terms(&self, m: &Measurement) -> (backstepping::BacksteppingTerms, f64) {
+    /// The backstepping terms and `B` of the controller's model at a measurement, with `d_hat`
+    /// (rad/s^2) added to `A` as the FMU's law adds its estimate.
+    fn terms(&self, m: &Measurement, d_hat: f64) -> (backstepping::BacksteppingTerms, f64) {
         let pole = PoleState {
             x1: m.state.x1,
             x2: m.state.x2,
         };
-        let a = self.model.a(pole);
+        let a = self.model.a(pole) + d_hat;
         let b = self.model.b(pole);
         let terms = backstepping::terms(pole.x1, pole.x2, &m.reference, a, self.c1, self.c2);
         (terms, b)
     }
+
+    /// The disturbance observer of these settings, if `with` holds.
+    fn observer(&self, with: bool) -> Option<Dob> {
+        with.then(|| Dob {
+            observer: DisturbanceObserver::new(&self.model, self.rls, self.acceleration_source),
+            last: None,
+        })
+    }
+}
+
+/// A baseline's disturbance observer and the sample it has yet to be fed: the measurement and
+/// the applied force of the last communication point, fed once the step that follows is known.
+#[derive(Debug, Clone, Copy)]
+struct Dob {
+    observer: DisturbanceObserver,
+    last: Option<(Measurement, f64)>,
+}
+
+impl Dob {
+    fn d_hat(dob: &Option<Dob>) -> f64 {
+        dob.as_ref().map_or(0.0, |d| d.observer.d_hat())
+    }
+
+    /// Remembers the measurement and the applied force `u` (N) of a communication point.
+    fn record(dob: &mut Option<Dob>, m: &Measurement, u: f64) {
+        if let Some(d) = dob {
+            d.last = Some((*m, u));
+        }
+    }
+
+    /// Feeds the recorded point with the step `h` (s) that follows it.
+    fn advance(dob: &mut Option<Dob>, h: f64) {
+        if let Some(d) = dob {
+            if let Some((m, u)) = d.last.take() {
+                d.observer.observe(m.state.x1, m.state.x2, m.x2_dot, u, h);
+            }
+        }
+    }
 }
 
 /// `exact-qp`: `u = clip(-P/Q, u_min, u_max)` with `P = T B E`, `Q = T B^2 + R` (eq. 19-23,
-/// ERRATA B.3), the limit of the network for an infinite rate, with a fixed model.
+/// ERRATA B.3), the limit of the network for an infinite rate, with a fixed model;
+/// `exact-qp-dob` with `A + d-hat` in `E`.
 #[derive(Debug, Clone)]
-pub struct ExactQp(pub BaselineSettings);
+pub struct ExactQp {
+    settings: BaselineSettings,
+    dob: Option<Dob>,
+}
+
+impl ExactQp {
+    /// The law for `settings`, with the disturbance observer if `with_dob`.
+    pub fn new(settings: BaselineSettings, with_dob: bool) -> Self {
+        Self {
+            settings,
+            dob: settings.observer(with_dob),
+        }
+    }
+}
 
 impl ControlLaw for ExactQp {
     fn control(&mut self, m: &Measurement) -> Result<Command> {
-        let s = &self.0;
-        let (terms, b) = s.terms(m);
+        let s = &self.settings;
+        let (terms, b) = s.terms(m, Dob::d_hat(&self.dob));
         let qp = Qp::new(b, terms.e, s.t, s.r, s.u_min, s.u_max);
+        let u = qp.solution();
+        Dob::record(&mut self.dob, m, u);
         Ok(Command {
-            u: qp.solution(),
+            u,
             u_raw: -qp.p / qp.q,
         })
     }
-    fn advance(&mut self, _t: f64, _h: f64) -> Result<()> {
+    fn advance(&mut self, _t: f64, h: f64) -> Result<()> {
+        Dob::advance(&mut self.dob, h);
         Ok(())
     }
 }
@@ -251,7 +415,7 @@ pub struct SaturatedBackstepping(pub BaselineSettings);
 
 impl ControlLaw for SaturatedBackstepping {
     fn control(&mut self, m: &Measurement) -> Result<Command> {
-        let (terms, b) = self.0.terms(m);
+        let (terms, b) = self.0.terms(m, 0.0);
         let raw = -terms.e / b;
         Ok(Command {
             u: self.0.clip(raw),
@@ -264,63 +428,60 @@ impl ControlLaw for SaturatedBackstepping {
 }
 
 /// The error state `z = [x1 - x1d, x2 - x1d']` and the linearised feedforward
-/// `u_ff = (x1d'' - a x1d) / b` that holds the linear model on the reference.
-fn error_and_feedforward(lin: &PoleLinearisation, m: &Measurement) -> (Vector2<f64>, f64) {
+/// `u_ff = (x1d'' - a x1d - d_hat) / b` that holds the linear model `x1'' = a x1 + b u + d` on
+/// the reference (`d_hat` in rad/s^2; 0 without a disturbance estimate).
+fn error_and_feedforward(
+    lin: &PoleLinearisation,
+    m: &Measurement,
+    d_hat: f64,
+) -> (Vector2<f64>, f64) {
     let r = &m.reference;
     (
         Vector2::new(m.state.x1 - r.x1d, m.state.x2 - r.x1d_dot),
-        (r.x1d_ddot - lin.a * r.x1d) / lin.b,
+        (r.x1d_ddot - lin.a * r.x1d - d_hat) / lin.b,
     )
 }
 
 /// `lqr`: `u = clip(u_ff - K z)` with the infinite-horizon gain `K` of the exact ZOH
 /// discretisation at the communication step (see [`crate::linear`]; weights
-/// [`Weights::default`]). The gain is computed at the first step size the master uses.
+/// [`Weights::default`]); `lqr-dob` with the disturbance feedforward `-d-hat / b` in `u_ff`.
 #[derive(Debug, Clone)]
 pub struct Lqr {
     settings: BaselineSettings,
     lin: PoleLinearisation,
-    weights: Weights,
-    gain: Option<(f64, RowVector2<f64>)>,
+    gain: RowVector2<f64>,
+    dob: Option<Dob>,
 }
 
 impl Lqr {
-    /// The LQR baseline for the controller's model in `settings`.
-    pub fn new(settings: BaselineSettings, weights: Weights) -> Self {
+    /// The LQR for the controller's model in `settings` at the communication step `h` (s), with
+    /// the disturbance observer if `with_dob`.
+    pub fn new(settings: BaselineSettings, weights: Weights, h: f64, with_dob: bool) -> Self {
+        let lin = PoleLinearisation::of(&settings.model);
         Self {
             settings,
-            lin: PoleLinearisation::of(&settings.model),
-            weights,
-            gain: None,
+            lin,
+            gain: dare(&lin.discretise(h), &weights).1,
+            dob: settings.observer(with_dob),
         }
     }
 
-    /// The gain `K` for step `h` (s), `u = -K z`.
-    pub fn gain(&mut self, h: f64) -> RowVector2<f64> {
-        match self.gain {
-            Some((h0, k)) if h0 == h => k,
-            _ => {
-                let k = dare(&self.lin.discretise(h), &self.weights).1;
-                self.gain = Some((h, k));
-                k
-            }
-        }
+    /// The gain `K` (N/rad, N s/rad), `u = u_ff - K z`.
+    pub fn gain(&self) -> RowVector2<f64> {
+        self.gain
     }
 }
 
 impl ControlLaw for Lqr {
     fn control(&mut self, m: &Measurement) -> Result<Command> {
-        let h = self.gain.map(|(h, _)| h).unwrap_or(1e-3);
-        let k = self.gain(h);
-        let (z, u_ff) = error_and_feedforward(&self.lin, m);
-        let raw = u_ff - (k * z)[0];
-        Ok(Command {
-            u: self.settings.clip(raw),
-            u_raw: raw,
-        })
+        let (z, u_ff) = error_and_feedforward(&self.lin, m, Dob::d_hat(&self.dob));
+        let raw = u_ff - (self.gain * z)[0];
+        let u = self.settings.clip(raw);
+        Dob::record(&mut self.dob, m, u);
+        Ok(Command { u, u_raw: raw })
     }
     fn advance(&mut self, _t: f64, h: f64) -> Result<()> {
-        self.gain(h);
+        Dob::advance(&mut self.dob, h);
         Ok(())
     }
 }
@@ -328,115 +489,186 @@ impl ControlLaw for Lqr {
 /// Prediction settings of the `mpc` baseline.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MpcSettings {
-    /// Prediction step in s (the model is discretised exactly with ZOH at this step).
-    pub step: f64,
-    /// Horizon in prediction steps.
-    pub horizon: usize,
+    /// Prediction horizon in s (rounded to whole communication steps).
+    pub horizon: f64,
     /// Stage weights (the terminal weight is the DARE solution for them).
     pub weights: Weights,
 }
 
 impl Default for MpcSettings {
-    /// 12 steps of 40 ms: a 0.48 s horizon, about twice the unstable time constant `1/sqrt(a)`
-    /// of the default model (0.25 s), with the LQR's weights. (25 steps of 20 ms give the same
-    /// closed loop to within 2 % in settling time at three times the cost per solve.)
+    /// A 0.5 s horizon, twice the unstable time constant `1/sqrt(a)` of the default model
+    /// (0.25 s), with the LQR's weights.
     fn default() -> Self {
         Self {
-            step: 0.04,
-            horizon: 12,
+            horizon: 0.5,
             weights: Weights::default(),
         }
     }
 }
 
-/// `mpc`: constrained linear MPC on the discretised linearisation.
+/// How the last [`Mpc::solve`] found its move.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MpcPath {
+    /// The LQR's predicted forces lie within the bound at every checked step: the QP's
+    /// minimiser is `c = 0` and the move is the LQR's, with no solve.
+    Unconstrained,
+    /// Clarabel solved the QP.
+    Solved,
+    /// The QP was infeasible (the state cannot be held within the bound over the horizon): the
+    /// move is the LQR's, clipped.
+    Infeasible,
+}
+
+/// The solution of one MPC problem.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MpcSolution {
+    /// The perturbations `c_j` of the LQR move in each block, in N.
+    pub c: Vec<f64>,
+    /// The first move `v_0 = -K z0 + c_0` in N (the force is `u_ff + v_0`).
+    pub first_move: f64,
+    /// How it was found.
+    pub path: MpcPath,
+}
+
+/// `mpc`: constrained linear MPC on the discretised linearisation, predicted at the
+/// communication step; `mpc-dob` is offset-free: its prediction model carries `d-hat`.
 ///
-/// Every communication period it solves, for the measured error `z0` and the feedforward
-/// `u_ff` (held over the horizon),
+/// The prediction runs at the communication step `h` over the horizon `N h` (0.5 s: 500 steps at
+/// 1 ms) in the closed-loop form of dual-mode MPC (J. A. Rossiter, *Model-Based Predictive
+/// Control*, 2003, ch. 6): the moves are the LQR's plus a perturbation,
+/// `v_k = -K z_k + c_k`, with `K` and `P` the DARE solution at `h` for the LQR's weights, and the
+/// perturbations blocked (held over blocks of 1, 2, 4, ... steps: nine variables at 1 ms). For
+/// this form the cost `sum_{k<N} (z_k' Q z_k + r v_k^2) + z_N' P z_N` equals
+/// `z0' P z0 + (r + Bd' P Bd) sum_k c_k^2` exactly, so the QP is
 ///
 /// ```text
-/// min  sum_{k<N} (z_k' Q z_k + r v_k^2) + z_N' P z_N
-/// s.t. z_{k+1} = Ad z_k + Bd v_k,   u_min - u_ff <= v_k <= u_max - u_ff
+/// min  sum_j L_j c_j^2   s.t.  u_min - u_ff <= v_k <= u_max - u_ff  at the checked steps k,
 /// ```
 ///
-/// with `P` the DARE solution (so the unconstrained first move is the LQR gain at the
-/// prediction step), condensed to a dense QP in the moves `v` and solved by Clarabel; the
-/// applied force is `u_ff + v_0`. The bound is a hard constraint of the QP.
+/// (`L_j` the block lengths), with the bound checked at every one of the first 20 predicted steps
+/// and at every tenth step after (every step at 1 ms would be 1,000 rows). With the bound inactive
+/// the minimiser is `c = 0` and the first move is the LQR's to the last bit, whatever the horizon
+/// or the blocking; the applied force `u_ff + v_0` is always one of the QP's constraints.
+/// `u_ff` (and with it the reference) is held over the horizon. The disturbance enters `x2'`
+/// where the force does, so the offset-free prediction `z' = F z + G (v + d-hat / b)` is the same
+/// problem with `u_ff` shifted by `-d-hat / b`.
 ///
 /// Clarabel because it is pure Rust (nothing to build besides the crate, no BLAS or C toolchain),
 /// permissively licensed, and an interior-point method that returns the solution to 1e-8
-/// accuracy, so the bound holds to solver precision; OSQP (ADMM) warm-starts better but
-/// satisfies constraints only to its primal tolerance. Clarabel has no primal-dual warm start (an
-/// interior-point method gains little from one); the warm start here is the solver object kept
-/// across periods: its KKT structure and symbolic factorisation are reused and only `q` and `b`
-/// are updated in place (`update_q`, `update_b`).
+/// accuracy, so the bound holds to solver precision. Its KKT structure and symbolic factorisation
+/// are kept across periods and only `b` is updated in place (`update_b`); the linear term is zero.
 pub struct Mpc {
     settings: BaselineSettings,
     lin: PoleLinearisation,
     prediction: Discrete,
-    /// Maps `z0` to the QP's linear term `q = F z0`.
-    f: DMatrix<f64>,
+    gain: RowVector2<f64>,
+    blocks: Vec<usize>,
+    /// The predicted steps whose force is constrained.
+    checked: Vec<usize>,
+    /// `v_k = rows[i] z0 + moves[i] c` for the checked step `k = checked[i]`.
+    rows: DMatrix<f64>,
+    moves: DMatrix<f64>,
     solver: DefaultSolver<f64>,
-    q: Vec<f64>,
     b: Vec<f64>,
-    /// Solves and the interior-point iterations they took.
+    dob: Option<Dob>,
+    /// Periods solved by Clarabel.
     pub solves: u64,
     /// Interior-point iterations over all solves.
     pub iterations: u64,
+    /// Periods whose LQR prediction stayed within the bound (no solve).
+    pub unconstrained: u64,
+    /// Periods with an infeasible QP (the clipped LQR move applied).
+    pub infeasible: u64,
+}
+
+/// The block lengths for a horizon of `n` steps: 1, 2, 4, ... with the last one cut to fit.
+pub fn move_blocks(n: usize) -> Vec<usize> {
+    let mut blocks = Vec::new();
+    let (mut len, mut total) = (1, 0);
+    while total < n {
+        let l = len.min(n - total);
+        blocks.push(l);
+        total += l;
+        len *= 2;
+    }
+    blocks
 }
 
 impl Mpc {
-    /// The MPC for the controller's model and bounds in `settings`.
-    pub fn new(settings: BaselineSettings, mpc: MpcSettings) -> Result<Self> {
+    /// The MPC for the controller's model and bounds in `settings` at the communication step
+    /// `h` (s), with the disturbance observer if `with_dob`.
+    pub fn new(
+        settings: BaselineSettings,
+        mpc: MpcSettings,
+        h: f64,
+        with_dob: bool,
+    ) -> Result<Self> {
         let lin = PoleLinearisation::of(&settings.model);
-        let d = lin.discretise(mpc.step);
-        let (p_terminal, _) = dare(&d, &mpc.weights);
-        let n = mpc.horizon;
-        let w = &mpc.weights;
-        // Z = Sx z0 + Su V with Z = [z_1; ...; z_N].
-        let mut sx = DMatrix::zeros(2 * n, 2);
-        let mut su = DMatrix::zeros(2 * n, n);
-        let mut power = nalgebra::Matrix2::identity();
-        for k in 0..n {
-            power = d.ad * power;
-            sx.fixed_view_mut::<2, 2>(2 * k, 0).copy_from(&power);
-            for j in 0..=k {
-                let mut col = d.bd;
-                for _ in j..k {
-                    col = d.ad * col;
+        let d = lin.discretise(h);
+        let (p, k) = dare(&d, &mpc.weights);
+        let n = ((mpc.horizon / h).round() as usize).max(1);
+        let blocks = move_blocks(n);
+        let block_of: Vec<usize> = blocks
+            .iter()
+            .enumerate()
+            .flat_map(|(j, &l)| std::iter::repeat_n(j, l))
+            .collect();
+        let checked: Vec<usize> = (0..n).filter(|&k| k < 20 || k % 10 == 0).collect();
+        let nb = blocks.len();
+        let closed = d.ad - d.bd * k;
+        // z_k = Sx_k z0 + Su_k c, v_k = -K z_k + c_{b(k)}.
+        let mut rows = DMatrix::zeros(checked.len(), 2);
+        let mut moves = DMatrix::zeros(checked.len(), nb);
+        let mut sx = nalgebra::Matrix2::identity();
+        let mut su = DMatrix::<f64>::zeros(2, nb);
+        let mut next = 0;
+        for step in 0..n {
+            if checked.get(next) == Some(&step) {
+                let r = -k * sx;
+                rows.set_row(next, &DMatrix::from_row_slice(1, 2, r.as_slice()).row(0));
+                let mut m = -(DMatrix::from_row_slice(1, 2, k.as_slice()) * &su);
+                m[(0, block_of[step])] += 1.0;
+                moves.set_row(next, &m.row(0));
+                next += 1;
+            }
+            sx = closed * sx;
+            let closed_d = DMatrix::from_column_slice(2, 2, closed.as_slice());
+            let mut su_next = closed_d * &su;
+            su_next[(0, block_of[step])] += d.bd[0];
+            su_next[(1, block_of[step])] += d.bd[1];
+            su = su_next;
+        }
+        let weight = mpc.weights.r + (d.bd.transpose() * p * d.bd)[0];
+        // 1/2 c' P c with P = diag(2 L_j (r + Bd' P Bd)).
+        let hess = CscMatrix::new(
+            nb,
+            nb,
+            (0..=nb).collect(),
+            (0..nb).collect(),
+            blocks.iter().map(|&l| 2.0 * l as f64 * weight).collect(),
+        );
+        let m = checked.len();
+        // [M; -M] c <= [u_max - u_ff - R z0; R z0 - (u_min - u_ff)].
+        let (mut colptr, mut rowval, mut nzval) = (vec![0], Vec::new(), Vec::new());
+        for j in 0..nb {
+            for i in 0..m {
+                if moves[(i, j)] != 0.0 {
+                    rowval.push(i);
+                    nzval.push(moves[(i, j)]);
                 }
-                su.fixed_view_mut::<2, 1>(2 * k, j).copy_from(&col);
             }
-        }
-        let mut qbar = DMatrix::zeros(2 * n, 2 * n);
-        for k in 0..n {
-            let block = if k + 1 == n { p_terminal } else { w.q() };
-            qbar.fixed_view_mut::<2, 2>(2 * k, 2 * k).copy_from(&block);
-        }
-        let h = (su.transpose() * &qbar * &su + DMatrix::identity(n, n) * w.r) * 2.0;
-        let f = su.transpose() * &qbar * &sx * 2.0;
-        // Upper triangle of H in CSC.
-        let (mut colptr, mut rowval, mut nzval) = (vec![0], Vec::new(), Vec::new());
-        for j in 0..n {
-            for i in 0..=j {
-                rowval.push(i);
-                nzval.push(h[(i, j)]);
+            for i in 0..m {
+                if moves[(i, j)] != 0.0 {
+                    rowval.push(m + i);
+                    nzval.push(-moves[(i, j)]);
+                }
             }
             colptr.push(rowval.len());
         }
-        let p = CscMatrix::new(n, n, colptr, rowval, nzval);
-        // [I; -I] v <= [u_max - u_ff; u_ff - u_min].
-        let (mut colptr, mut rowval, mut nzval) = (vec![0], Vec::new(), Vec::new());
-        for j in 0..n {
-            rowval.extend([j, n + j]);
-            nzval.extend([1.0, -1.0]);
-            colptr.push(rowval.len());
-        }
-        let a = CscMatrix::new(2 * n, n, colptr, rowval, nzval);
-        let q = vec![0.0; n];
-        let b: Vec<f64> = (0..2 * n)
+        let a = CscMatrix::new(2 * m, nb, colptr, rowval, nzval);
+        let b: Vec<f64> = (0..2 * m)
             .map(|i| {
-                if i < n {
+                if i < m {
                     settings.u_max
                 } else {
                     -settings.u_min
@@ -449,11 +681,11 @@ impl Mpc {
             .build()
             .map_err(|e| anyhow::anyhow!("Clarabel settings: {e:?}"))?;
         let solver = DefaultSolver::new(
-            &p,
-            &q,
+            &hess,
+            &vec![0.0; nb],
             &a,
             &b,
-            &[NonnegativeConeT(2 * n)],
+            &[NonnegativeConeT(2 * m)],
             clarabel_settings,
         )
         .map_err(|e| anyhow::anyhow!("Clarabel set-up: {e:?}"))?;
@@ -461,44 +693,85 @@ impl Mpc {
             settings,
             lin,
             prediction: d,
-            f,
+            gain: k,
+            blocks,
+            checked,
+            rows,
+            moves,
             solver,
-            q,
             b,
+            dob: settings.observer(with_dob),
             solves: 0,
             iterations: 0,
+            unconstrained: 0,
+            infeasible: 0,
         })
     }
 
-    /// The prediction model.
+    /// The prediction model (at the communication step).
     pub fn prediction(&self) -> &Discrete {
         &self.prediction
     }
 
-    /// Solves the QP for error `z0` and feedforward `u_ff` (N) and returns the optimal moves
-    /// `v_0 .. v_{N-1}` in N (the forces are `u_ff + v_k`).
-    pub fn solve(&mut self, z0: Vector2<f64>, u_ff: f64) -> Result<Vec<f64>> {
-        let n = self.q.len();
-        let q = &self.f * DVector::from_column_slice(z0.as_slice());
-        self.q.copy_from_slice(q.as_slice());
-        for i in 0..n {
-            self.b[i] = self.settings.u_max - u_ff;
-            self.b[n + i] = u_ff - self.settings.u_min;
+    /// The LQR gain `K` the moves perturb (N/rad, N s/rad).
+    pub fn gain(&self) -> RowVector2<f64> {
+        self.gain
+    }
+
+    /// The block lengths of the perturbations, in steps.
+    pub fn blocks(&self) -> &[usize] {
+        &self.blocks
+    }
+
+    /// The predicted steps whose force is constrained.
+    pub fn checked_steps(&self) -> &[usize] {
+        &self.checked
+    }
+
+    /// Solves the problem for error `z0` and feedforward `u_ff` (N).
+    pub fn solve(&mut self, z0: Vector2<f64>, u_ff: f64) -> Result<MpcSolution> {
+        let m = self.checked.len();
+        let free = &self.rows * DVector::from_column_slice(z0.as_slice());
+        let lqr_move = free[0];
+        for i in 0..m {
+            self.b[i] = self.settings.u_max - u_ff - free[i];
+            self.b[m + i] = free[i] - (self.settings.u_min - u_ff);
         }
-        if self.b[0] < 0.0 || self.b[n] < 0.0 {
-            bail!("mpc: the feedforward {u_ff} N lies outside the bounds");
+        let nb = self.blocks.len();
+        if self.b.iter().all(|&v| v >= 0.0) {
+            self.unconstrained += 1;
+            return Ok(MpcSolution {
+                c: vec![0.0; nb],
+                first_move: lqr_move,
+                path: MpcPath::Unconstrained,
+            });
         }
-        self.solver
-            .update_q(&self.q)
-            .map_err(|e| anyhow::anyhow!("Clarabel update_q: {e:?}"))?;
         self.solver
             .update_b(&self.b)
             .map_err(|e| anyhow::anyhow!("Clarabel update_b: {e:?}"))?;
         self.solver.solve();
-        self.solves += 1;
         self.iterations += u64::from(self.solver.info.iterations);
         match self.solver.solution.status {
-            SolverStatus::Solved | SolverStatus::AlmostSolved => Ok(self.solver.solution.x.clone()),
+            SolverStatus::Solved | SolverStatus::AlmostSolved => {
+                self.solves += 1;
+                let c = self.solver.solution.x.clone();
+                let first_move = lqr_move + (self.moves.row(0) * DVector::from_column_slice(&c))[0];
+                Ok(MpcSolution {
+                    c,
+                    first_move,
+                    path: MpcPath::Solved,
+                })
+            }
+            SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
+                self.infeasible += 1;
+                let first_move =
+                    (u_ff + lqr_move).clamp(self.settings.u_min, self.settings.u_max) - u_ff;
+                Ok(MpcSolution {
+                    c: vec![0.0; nb],
+                    first_move,
+                    path: MpcPath::Infeasible,
+                })
+            }
             s => bail!("mpc: Clarabel returned {s:?}"),
         }
     }
@@ -506,17 +779,17 @@ impl Mpc {
 
 impl ControlLaw for Mpc {
     fn control(&mut self, m: &Measurement) -> Result<Command> {
-        let (z, u_ff) = error_and_feedforward(&self.lin, m);
-        let v = self
+        let (z, u_ff) = error_and_feedforward(&self.lin, m, Dob::d_hat(&self.dob));
+        let solution = self
             .solve(z, u_ff)
             .with_context(|| format!("at t = {} s", m.t))?;
-        let raw = u_ff + v[0];
-        Ok(Command {
-            u: self.settings.clip(raw),
-            u_raw: raw,
-        })
+        let raw = u_ff + solution.first_move;
+        let u = self.settings.clip(raw);
+        Dob::record(&mut self.dob, m, u);
+        Ok(Command { u, u_raw: raw })
     }
-    fn advance(&mut self, _t: f64, _h: f64) -> Result<()> {
+    fn advance(&mut self, _t: f64, h: f64) -> Result<()> {
+        Dob::advance(&mut self.dob, h);
         Ok(())
     }
 }
@@ -605,14 +878,17 @@ pub fn make_law<'a>(
         return Ok(Box::new(FmuLaw::new(fmu, scenario, Some(mode), first)?));
     }
     let s = BaselineSettings::of(scenario)?;
+    let dob = kind.estimates_disturbance();
+    let h = scenario.step_size;
     Ok(match kind {
-        ControllerKind::ExactQp => Box::new(ExactQp(s)),
+        ControllerKind::ExactQp | ControllerKind::ExactQpDob => Box::new(ExactQp::new(s, dob)),
         ControllerKind::SaturatedBackstepping => Box::new(SaturatedBackstepping(s)),
-        ControllerKind::Lqr => {
-            let mut lqr = Lqr::new(s, Weights::default());
-            lqr.gain(scenario.step_size);
-            Box::new(lqr)
+        ControllerKind::Lqr | ControllerKind::LqrDob => {
+            Box::new(Lqr::new(s, Weights::default(), h, dob))
         }
-        _ => Box::new(Mpc::new(s, MpcSettings::default())?),
+        ControllerKind::Mpc | ControllerKind::MpcDob => {
+            Box::new(Mpc::new(s, MpcSettings::default(), h, dob)?)
+        }
+        other => bail!("{} runs through the FMU", other.name()),
     })
 }

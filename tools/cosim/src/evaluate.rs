@@ -79,13 +79,15 @@ pub fn evaluate(
     let mut plant = make_plant(scenario, plant);
     let h = scenario.step_size;
     let steps = scenario.steps();
-    // The measured acceleration costs a model evaluation per period; only the FMU with
-    // `acceleration_source = 1` reads it, every other controller gets 0.
-    let wants_x2_dot = kind.rls_mode().is_some()
-        && matches!(
-            scenario.controller.get("acceleration_source"),
-            Some(StartValue::Integer(1))
-        );
+    // The measured acceleration costs a model evaluation per period; only an estimator with
+    // `acceleration_source = 1` reads it (the FMU's, a baseline's disturbance observer), every
+    // other controller gets 0.
+    let wants_x2_dot = (kind.rls_mode().is_some() || kind.estimates_disturbance())
+        && match scenario.controller.get("acceleration_source") {
+            Some(StartValue::Integer(1)) => true,
+            Some(StartValue::Item(name)) => name == "measured",
+            _ => false,
+        };
     let measure = |plant: &dyn prnn_abc::Plant, t: f64| Measurement {
         t,
         state: plant.state(),

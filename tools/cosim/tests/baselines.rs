@@ -3,9 +3,9 @@
 
 use nalgebra::{Matrix2, Vector2};
 use prnn_abc::model::ModelParams;
-use prnn_cosim::controllers::{BaselineSettings, ControllerKind, Mpc, MpcSettings};
+use prnn_cosim::controllers::{BaselineSettings, ControllerKind, Mpc, MpcPath, MpcSettings};
 use prnn_cosim::evaluate::evaluate;
-use prnn_cosim::linear::{dare, finite_horizon_gain, PoleLinearisation, Weights};
+use prnn_cosim::linear::{dare, PoleLinearisation, Weights};
 use prnn_cosim::scenario::{PlantKind, Scenario};
 use std::path::PathBuf;
 
@@ -133,100 +133,180 @@ fn settings(bound: f64) -> BaselineSettings {
     BaselineSettings::of(&sc).unwrap()
 }
 
-/// The MPC's cost of moves `v` from `z0`, by simulating the prediction model step by step.
-fn rollout_cost(mpc: &Mpc, m: &MpcSettings, z0: Vector2<f64>, v: &[f64]) -> f64 {
+/// The MPC's predicted moves and cost for the perturbations `c` from `z0`, by simulating the
+/// prediction model step by step with `v_k = -K z_k + c_(block of k)` (the cost with the DARE
+/// solution as terminal weight).
+fn rollout(mpc: &Mpc, w: &Weights, z0: Vector2<f64>, c: &[f64]) -> (Vec<f64>, f64) {
     let d = mpc.prediction();
-    let (p_terminal, _) = dare(d, &m.weights);
-    let q = m.weights.q();
+    let (p_terminal, _) = dare(d, w);
+    let k = mpc.gain();
+    let q = w.q();
     let mut z = z0;
-    let mut cost = 0.0;
-    for &vk in v {
-        cost += (z.transpose() * q * z)[0] + m.weights.r * vk * vk;
-        z = d.ad * z + d.bd * vk;
+    let (mut moves, mut cost) = (Vec::new(), 0.0);
+    for (j, &len) in mpc.blocks().iter().enumerate() {
+        for _ in 0..len {
+            let v = -(k * z)[0] + c[j];
+            cost += (z.transpose() * q * z)[0] + w.r * v * v;
+            moves.push(v);
+            z = d.ad * z + d.bd * v;
+        }
     }
-    cost + (z.transpose() * p_terminal * z)[0]
+    (moves, cost + (z.transpose() * p_terminal * z)[0])
 }
 
 #[test]
-fn unconstrained_mpc_first_move_is_the_finite_horizon_lqr_gain() {
-    let m = MpcSettings::default();
-    let mut mpc = Mpc::new(settings(1e6), m).unwrap();
+fn mpc_predicts_at_the_control_period_over_half_a_second() {
+    let mpc = Mpc::new(settings(10.0), MpcSettings::default(), 1e-3, false).unwrap();
+    assert_eq!(mpc.prediction().h, 1e-3);
+    assert_eq!(mpc.blocks().iter().sum::<usize>(), 500);
+    assert_eq!(mpc.blocks(), &[1, 2, 4, 8, 16, 32, 64, 128, 245]);
+}
+
+#[test]
+fn unconstrained_mpc_first_move_is_the_lqr_gain() {
+    // scipy.linalg.solve_discrete_are at 1 ms (as in lqr_gain_matches_scipy): an independent
+    // gain, to 11 digits.
+    let scipy = [110.197_414_57, 15.752_356_98];
+    for bound in [1e6, 10.0] {
+        let mut mpc = Mpc::new(settings(bound), MpcSettings::default(), 1e-3, false).unwrap();
+        for z0 in [
+            Vector2::new(0.01, 0.0),
+            Vector2::new(-0.02, 0.1),
+            Vector2::new(0.005, -0.05),
+        ] {
+            let sol = mpc.solve(z0, 0.0).unwrap();
+            let expected = -(scipy[0] * z0[0] + scipy[1] * z0[1]);
+            assert_eq!(sol.path, MpcPath::Unconstrained, "{bound} {z0}");
+            assert!(
+                (sol.first_move - expected).abs() <= 1e-9 * expected.abs(),
+                "{z0}: {} vs {expected}",
+                sol.first_move
+            );
+        }
+    }
+}
+
+#[test]
+fn the_cost_of_the_closed_loop_form_is_the_lqr_cost_plus_the_perturbations() {
+    // Rossiter's identity, on which the MPC's diagonal QP rests, against a rollout.
+    let w = Weights::default();
+    let mpc = Mpc::new(settings(10.0), MpcSettings::default(), 1e-3, false).unwrap();
     let d = *mpc.prediction();
-    let (p_terminal, k_inf) = dare(&d, &m.weights);
-    let k = finite_horizon_gain(&d, &m.weights, &p_terminal, m.horizon);
-    // With the DARE solution as terminal weight the finite-horizon gain is the stationary one.
-    assert!((k - k_inf).norm() < 1e-9 * k_inf.norm());
-    for z0 in [
-        Vector2::new(0.01, 0.0),
-        Vector2::new(-0.02, 0.1),
-        Vector2::new(0.005, -0.05),
+    let (p, _) = dare(&d, &w);
+    let weight = w.r + (d.bd.transpose() * p * d.bd)[0];
+    let z0 = Vector2::new(0.3, -0.4);
+    for c in [
+        vec![0.0; 9],
+        vec![1.0, -2.0, 0.5, 0.0, 3.0, -1.0, 0.25, 0.1, -0.05],
     ] {
-        let v = mpc.solve(z0, 0.0).unwrap();
-        let expected = -(k * z0)[0];
+        let (_, cost) = rollout(&mpc, &w, z0, &c);
+        let identity = (z0.transpose() * p * z0)[0]
+            + weight
+                * mpc
+                    .blocks()
+                    .iter()
+                    .zip(&c)
+                    .map(|(&l, c)| l as f64 * c * c)
+                    .sum::<f64>();
         assert!(
-            (v[0] - expected).abs() < 1e-6 * expected.abs().max(1.0),
-            "{z0}: {} vs {expected}",
-            v[0]
+            (cost - identity).abs() < 1e-9 * identity,
+            "{cost} vs {identity}"
         );
     }
 }
 
 #[test]
-fn constrained_mpc_respects_the_bound_and_meets_the_kkt_conditions() {
-    let m = MpcSettings::default();
+fn constrained_mpc_holds_the_bound_over_the_horizon_and_is_optimal() {
+    let w = Weights::default();
     let bound = 10.0;
-    let mut mpc = Mpc::new(settings(bound), m).unwrap();
+    let mut mpc = Mpc::new(settings(bound), MpcSettings::default(), 1e-3, false).unwrap();
+    let checked = mpc.checked_steps().to_vec();
     for (z0, u_ff) in [
         (Vector2::new(0.5, 0.0), 0.0),
         (Vector2::new(-0.3, 1.0), 0.0),
         (Vector2::new(0.2, 0.5), 3.0),
     ] {
-        let v = mpc.solve(z0, u_ff).unwrap();
+        let sol = mpc.solve(z0, u_ff).unwrap();
+        assert_eq!(sol.path, MpcPath::Solved, "{z0}");
         let (lo, hi) = (-bound - u_ff, bound - u_ff);
-        assert!(v.iter().all(|&x| x >= lo - 1e-7 && x <= hi + 1e-7), "{v:?}");
-        assert!(
-            (v[0] - lo).abs() < 1e-5 || (v[0] - hi).abs() < 1e-5,
-            "{z0}: the first move {} should lie on the bound",
-            v[0]
-        );
-        // KKT from the gradient of the rolled-out cost (central differences).
-        let cost = |v: &[f64]| rollout_cost(&mpc, &m, z0, v);
-        let j0 = cost(&v);
-        let scale = j0.abs().max(1.0);
-        for i in 0..v.len() {
-            let eps = 1e-5;
-            let mut plus = v.clone();
-            let mut minus = v.clone();
-            plus[i] += eps;
-            minus[i] -= eps;
-            let g = (cost(&plus) - cost(&minus)) / (2.0 * eps);
-            let tol = 1e-4 * scale;
-            if v[i] > hi - 1e-5 {
-                assert!(g <= tol, "{z0} move {i} on the upper bound: gradient {g}");
-            } else if v[i] < lo + 1e-5 {
-                assert!(g >= -tol, "{z0} move {i} on the lower bound: gradient {g}");
-            } else {
-                assert!(
-                    g.abs() <= tol,
-                    "{z0} free move {i} = {}: gradient {g}, cost {j0}, moves {v:?}",
-                    v[i]
-                );
+        let feasible = |c: &[f64], tol: f64| {
+            let (v, _) = rollout(&mpc, &w, z0, c);
+            checked
+                .iter()
+                .all(|&k| v[k] >= lo - tol && v[k] <= hi + tol)
+        };
+        assert!(feasible(&sol.c, 1e-6), "{z0}: {:?}", sol.c);
+        let (v, cost) = rollout(&mpc, &w, z0, &sol.c);
+        assert!((v[0] - sol.first_move).abs() < 1e-9 * bound);
+        // The unconstrained LQR's prediction leaves the bound, and the MPC's first move differs
+        // from the clipped LQR move.
+        let (lqr, _) = rollout(&mpc, &w, z0, &[0.0; 9]);
+        assert!(checked.iter().any(|&k| lqr[k] < lo || lqr[k] > hi), "{z0}");
+        // No feasible perturbation of the solution does better: every coordinate and every pair
+        // of coordinates moved by +-1e-3 .. +-1 N.
+        let mut tried = 0;
+        let n = sol.c.len();
+        for i in 0..n {
+            for j in i..n {
+                for delta in [1e-3, 1e-2, 0.1, 1.0] {
+                    for (si, sj) in [(1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0)] {
+                        let mut c = sol.c.clone();
+                        c[i] += si * delta;
+                        if j != i {
+                            c[j] += sj * delta;
+                        }
+                        if feasible(&c, 0.0) {
+                            tried += 1;
+                            assert!(
+                                rollout(&mpc, &w, z0, &c).1 >= cost - 1e-9 * cost,
+                                "{z0}: {c:?}"
+                            );
+                        }
+                    }
+                }
             }
         }
-        // No feasible random perturbation does better.
-        let mut seed = 0x9e3779b97f4a7c15u64;
-        for _ in 0..2000 {
-            let w: Vec<f64> = v
-                .iter()
-                .map(|&x| {
-                    seed ^= seed << 13;
-                    seed ^= seed >> 7;
-                    seed ^= seed << 17;
-                    let r = (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5;
-                    (x + r).clamp(lo, hi)
-                })
-                .collect();
-            assert!(cost(&w) >= j0 - 1e-7 * scale);
-        }
+        assert!(tried >= 4, "{z0}: only {tried} feasible perturbations");
+    }
+}
+
+#[test]
+fn the_disturbance_observer_removes_the_offset_of_every_baseline() {
+    // step-disturbance: d = 2 rad/s^2 from 2 s, exact model. Without the estimate the fixed-model
+    // baselines keep an offset; with it the error goes to zero.
+    let sc = scenario("step-disturbance.toml");
+    for (plain, dob) in [
+        (ControllerKind::ExactQp, ControllerKind::ExactQpDob),
+        (ControllerKind::Lqr, ControllerKind::LqrDob),
+        (ControllerKind::Mpc, ControllerKind::MpcDob),
+    ] {
+        let mut last = (0.0, 0.0);
+        let a = evaluate(plain, None, &sc, PlantKind::Analytic, false, &mut |s| {
+            last.0 = s.state.x1 - s.reference.x1d
+        })
+        .unwrap();
+        let b = evaluate(dob, None, &sc, PlantKind::Analytic, false, &mut |s| {
+            last.1 = s.state.x1 - s.reference.x1d
+        })
+        .unwrap();
+        assert!(!a.fell && !b.fell);
+        assert!(last.0.abs() > 1e-3, "{plain}: final error {}", last.0);
+        // The QP's R > 0 scales the force by T B^2 / (T B^2 + R), so exact-qp-dob keeps a small
+        // offset; the linear laws cancel the estimate fully.
+        let tolerance = if dob == ControllerKind::ExactQpDob {
+            0.25 * last.0.abs()
+        } else {
+            1e-5
+        };
+        assert!(
+            last.1.abs() < tolerance,
+            "{dob}: final error {} ({plain}: {})",
+            last.1,
+            last.0
+        );
+        assert!(
+            b.rms_error_after_5s < 0.25 * a.rms_error_after_5s,
+            "{plain} {a:?} {dob} {b:?}"
+        );
     }
 }
