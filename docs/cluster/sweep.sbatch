@@ -12,8 +12,9 @@
 # on the shared file system under OUT/part-<task>; sweep-merge joins them and fails if a task's
 # part is missing or ran twice.
 #
-# Requirements on the nodes: `prnn-cosim` on PATH (cargo install --path tools --bin prnn-cosim)
-# and the packaged FMU (cargo xtask fmu) at target/fmu/PrnnAbc.fmu or given with FMU=.
+# Requirements on the nodes: `prnn-cosim` on PATH (cargo install --path tools/cosim) and the
+# packaged FMU (cargo xtask fmu) at target/fmu/PrnnAbc.fmu or given with FMU=. Each task runs
+# --cpus-per-task threads: 8 below, or sbatch --cpus-per-task=N on the command line.
 #SBATCH --job-name=prnn-sweep
 #SBATCH --cpus-per-task=8
 #SBATCH --time=00:30:00

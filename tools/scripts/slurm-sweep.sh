@@ -37,6 +37,17 @@ cd "$root"
 [ -f "$SWEEP" ] || { echo "no sweep file $SWEEP" >&2; exit 1; }
 [ -x "$PRNN_COSIM" ] || { echo "no prnn-cosim at $PRNN_COSIM (cargo build --release)" >&2; exit 1; }
 [ -f "$FMU" ] || { echo "no FMU at $FMU (cargo xtask fmu)" >&2; exit 1; }
+case "$CPUS_PER_TASK" in
+    [1-9]) [ "$CPUS_PER_TASK" -le "$NODE_CPUS" ] ||
+        { echo "CPUS_PER_TASK=$CPUS_PER_TASK: the node has $NODE_CPUS" >&2; exit 1; } ;;
+    *) echo "CPUS_PER_TASK=$CPUS_PER_TASK: need 1 to $NODE_CPUS" >&2; exit 1 ;;
+esac
+for port in 6817 6818; do
+    if (exec 3<>"/dev/tcp/127.0.0.1/$port") 2>/dev/null; then
+        echo "port $port is in use (another Slurm running?)" >&2
+        exit 1
+    fi
+done
 case "$PRNN_COSIM$OUT$FMU$SWEEP" in
     *[[:space:],]*) echo "paths with spaces or commas are not supported" >&2; exit 1 ;;
 esac
@@ -67,21 +78,30 @@ array_id="" merge_id=""
 # Stops what this script started: its jobs, slurmd, slurmctld, munged (by their pid files), then
 # removes the temporary folder. Runs after the Slurm part and again on exit.
 pid_of() { [ -s "$1" ] && cat "$1" 2>/dev/null || true; }
+# Whether a process runs (an exited daemon stays a zombie until init reaps it).
+alive() { local s; s=$(ps -o stat= -p "$1" 2>/dev/null) && [ "${s:0:1}" != Z ]; }
 stop_pid() {
     local pid=$1 i
-    [ -n "$pid" ] && kill -0 "$pid" 2>/dev/null || return 0
+    [ -n "$pid" ] && [ -d "/proc/$pid" ] || return 0
     $sudo kill "$pid" 2>/dev/null || true
     for i in $(seq 100); do
-        kill -0 "$pid" 2>/dev/null || return 0
+        alive "$pid" || break
         sleep 0.1
     done
-    $sudo kill -9 "$pid" 2>/dev/null || true
+    ! alive "$pid" || $sudo kill -9 "$pid" 2>/dev/null || true
+    # Until init has reaped it, so that no Slurm process is listed afterwards.
+    for i in $(seq 50); do
+        [ -d "/proc/$pid" ] || return 0
+        sleep 0.1
+    done
 }
 stop_slurm() {
     [ -d "$tmp" ] || return 0
     local ids pids i
     ids=$(echo "$array_id $merge_id" | xargs)
     if [ -n "$ids" ] && [ -n "$(pid_of "$tmp/slurmctld.pid")" ]; then
+        # The array tasks' own job ids too: their steps are named by them.
+        ids=$(echo "$ids $(squeue -h -o %A -j "${ids// /,}" 2>/dev/null)" | xargs)
         scancel ${ids} 2>/dev/null || true
         for i in $(seq 50); do
             [ -z "$(squeue -h -j "${ids// /,}" 2>/dev/null)" ] && break
@@ -97,6 +117,7 @@ stop_slurm() {
     $sudo rm -rf "$tmp"
 }
 trap stop_slurm EXIT
+trap 'exit 130' INT TERM HUP
 
 elapsed() { awk -v a="$1" -v b="$EPOCHREALTIME" 'BEGIN { printf "%.1f", b - a }'; }
 fail() {
@@ -159,6 +180,11 @@ EOF
 echo "== slurmctld and slurmd ($(slurmctld -V), node $host, $NODE_CPUS CPUs)"
 $sudo env SLURM_CONF="$SLURM_CONF" slurmctld -f "$SLURM_CONF" || fail "slurmctld did not start"
 $sudo env SLURM_CONF="$SLURM_CONF" slurmd -f "$SLURM_CONF" || fail "slurmd did not start"
+sleep 0.5
+for d in slurmctld slurmd; do
+    pid=$(pid_of "$tmp/$d.pid")
+    [ -n "$pid" ] && alive "$pid" || fail "$d is not running"
+done
 state=""
 for i in $(seq 120); do
     state=$(sinfo -h -N -n "$host" -o '%t' 2>/dev/null || true)
@@ -237,5 +263,5 @@ rows=$(tail -n +2 "$local" | wc -l)
 [ "$rows" -gt 0 ] || fail "no rows in $local"
 printf '== %d rows of %s equal in the merged Slurm result and the local run (%s)\n' \
     "$rows" "$(basename "$SWEEP")" "$order"
-printf 'wall time: Slurm (%d tasks, %d CPU each, with the merge) %.1f s, local (2 threads) %.1f s\n' \
+printf 'wall time: Slurm (%d array tasks of %d CPU, then the merge) %.1f s, local (2 threads) %.1f s\n' \
     "$tasks" "$CPUS_PER_TASK" "$slurm_wall" "$local_wall"

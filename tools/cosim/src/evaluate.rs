@@ -2,17 +2,23 @@
 //! report give for it.
 //!
 //! Semantics as in [`crate::master`]: at each communication point `t = k h` the controller sees
-//! the plant, its command is held on the plant over `[t, t + h]`, then both advance.
+//! the plant, its command is held on the plant over `[t, t + h]`, then both advance. With a
+//! scenario's [`MeasurementSpec`] the controller sees the plant's state through a sensor (noise,
+//! a delay of whole steps); the figures are always those of the true state.
 
 use crate::controllers::{make_law, Command, ControllerKind, Measurement};
 use crate::fmi_import::Fmu;
 use crate::run::make_plant;
-use crate::scenario::{PlantKind, Scenario, StartValue};
+use crate::scenario::{MeasurementSpec, PlantKind, Scenario, StartValue};
 use anyhow::{Context, Result};
 use prnn_abc::backstepping::Reference;
 use prnn_abc::model::CartPoleState;
 use prnn_abc::sim::MetricsAccumulator;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::StandardNormal;
 use serde::{Deserialize, Serialize};
+use std::collections::VecDeque;
 
 /// The pole counts as fallen once `|x1|` reaches this angle, in rad (horizontal).
 pub const FALL_ANGLE: f64 = std::f64::consts::FRAC_PI_2;
@@ -65,6 +71,52 @@ pub struct Sample {
     pub command: Command,
 }
 
+/// What the controller sees of the plant: the measurement `delay` steps old, with white Gaussian
+/// noise on the state and the acceleration (the reference and the time are exact).
+struct Sensor {
+    spec: MeasurementSpec,
+    rng: ChaCha8Rng,
+    /// The last `delay + 1` exact measurements, oldest first.
+    queue: VecDeque<Measurement>,
+}
+
+impl Sensor {
+    fn new(spec: &MeasurementSpec) -> Self {
+        Self {
+            spec: *spec,
+            rng: ChaCha8Rng::seed_from_u64(spec.seed),
+            queue: VecDeque::new(),
+        }
+    }
+
+    /// The measurement the controller gets at the point whose exact measurement is `m`.
+    fn read(&mut self, m: Measurement) -> Measurement {
+        if self.spec.is_exact() {
+            return m;
+        }
+        self.queue.push_back(m);
+        // Until `delay` steps have passed the controller sees the first measurement.
+        while self.queue.len() > self.spec.delay as usize + 1 {
+            self.queue.pop_front();
+        }
+        let old = self.queue[0];
+        let mut noise = |sd: f64| {
+            if sd == 0.0 {
+                0.0
+            } else {
+                sd * self.rng.sample::<f64, _>(StandardNormal)
+            }
+        };
+        let mut seen = old;
+        seen.state.x1 += noise(self.spec.noise_x1);
+        seen.state.x2 += noise(self.spec.noise_x2);
+        seen.x2_dot += noise(self.spec.noise_x2_dot);
+        seen.t = m.t;
+        seen.reference = m.reference;
+        seen
+    }
+}
+
 /// Runs `scenario` with controller `kind` on `plant`. The PRNN-ABC variants need `fmu`. With
 /// `stop_on_fall` the run ends at the first point where the pole has fallen. `observe` sees every
 /// point.
@@ -94,10 +146,13 @@ pub fn evaluate(
         x2_dot: if wants_x2_dot { plant.x2_dot() } else { 0.0 },
         reference: scenario.reference.at(t),
     };
+    let mut sensor = Sensor::new(&scenario.measurement);
     let bounds = crate::controllers::BaselineSettings::of(scenario)?;
     let (u_min, u_max) = (bounds.u_min, bounds.u_max);
-    let mut law = make_law(kind, fmu, scenario, &measure(plant.as_ref(), 0.0))
+    let first = sensor.read(measure(plant.as_ref(), 0.0));
+    let mut law = make_law(kind, fmu, scenario, &first)
         .with_context(|| format!("setting up {}", kind.name()))?;
+    let mut first = Some(first);
     let mut acc = MetricsAccumulator::new(h, 5.0, (u_min, u_max));
     let mut outside = 0.0;
     let mut fell = false;
@@ -107,8 +162,12 @@ pub fn evaluate(
     for k in 0..=steps {
         let t = k as f64 * h;
         let m = measure(plant.as_ref(), t);
+        let seen = match first.take() {
+            Some(seen) => seen,
+            None => sensor.read(m),
+        };
         let command = law
-            .control(&m)
+            .control(&seen)
             .with_context(|| format!("{} at t = {t} s", kind.name()))?;
         let disturbance = scenario.disturbance.at(t);
         observe(&Sample {

@@ -68,6 +68,33 @@ pub struct Scenario {
     /// Plant choice and settings.
     #[serde(default)]
     pub plant: PlantSpec,
+    /// What the controller's sensors add to the plant's state: set by sweeps (the parameters
+    /// `noise_x1`, `noise_x2`, `noise_x2_dot`, `delay`), not by scenario files, and applied by
+    /// [`crate::evaluate::evaluate`] only.
+    #[serde(skip)]
+    pub measurement: MeasurementSpec,
+}
+
+/// Sensor noise and delay between the plant and the controller.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct MeasurementSpec {
+    /// Standard deviation of white Gaussian noise on the measured angle, in rad.
+    pub noise_x1: f64,
+    /// Standard deviation of white Gaussian noise on the measured rate, in rad/s.
+    pub noise_x2: f64,
+    /// Standard deviation of white Gaussian noise on the measured acceleration, in rad/s^2.
+    pub noise_x2_dot: f64,
+    /// Whole communication steps by which the measurement lags the plant (0: none).
+    pub delay: u32,
+    /// Seed of the noise sequence.
+    pub seed: u64,
+}
+
+impl MeasurementSpec {
+    /// Whether the controller sees the plant's state exactly.
+    pub fn is_exact(&self) -> bool {
+        self.noise_x1 == 0.0 && self.noise_x2 == 0.0 && self.noise_x2_dot == 0.0 && self.delay == 0
+    }
 }
 
 fn default_step() -> f64 {

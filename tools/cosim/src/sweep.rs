@@ -22,7 +22,16 @@
 //! times the plant's), `u_max` (10 N; the bound is `[-u_max, u_max]`), `c1`, `c2` (5 1/s),
 //! `prnn_rate` (1000 1/s), `step_size` (0.001 s), `disturbance` (0 rad/s^2: the amplitude of
 //! `d = disturbance sin(disturbance_omega t)`), `disturbance_omega` (2 rad/s), `stop_time` (10 s),
-//! `analytic_substeps` (4).
+//! `analytic_substeps` (4), `model_error_m_c`, `model_error_m`, `model_error_l` (0: each scales
+//! one parameter of the controller's model by `1 + e` on top of `model_error`, so that
+//! `m/(m_c+m)` is wrong too), `disturbance_constant` (0 rad/s^2: a constant `d` from t = 0; not
+//! with `disturbance`), `noise_x1` (0 rad), `noise_x2` (0 rad/s), `noise_x2_dot` (0 rad/s^2: the
+//! standard deviations of white Gaussian noise on what the controller measures), `delay` (0: whole
+//! communication steps by which the measurement lags) and `acceleration_source` (0: the
+//! estimators' finite difference, 1: the measured `x2_dot`).
+//!
+//! The noise of a sample's draw is seeded from `(seed, draw)`, so every controller of a draw sees
+//! the same noise sequence; in a grid every run sees the sequence of seed 0.
 //!
 //! In a sample with `C` combinations of the name lists, run `i` is draw `i / C` with combination
 //! `i mod C`; a draw's values come from a generator seeded with `(seed, draw)` only, so a run is
@@ -33,8 +42,8 @@ use crate::controllers::ControllerKind;
 use crate::evaluate::{evaluate, Outcome};
 use crate::fmi_import::Fmu;
 use crate::scenario::{
-    DisturbanceKind, DisturbanceSpec, Initial, PlantKind, PlantSpec, ReferenceSpec, Scenario,
-    StartValue,
+    DisturbanceKind, DisturbanceSpec, Initial, MeasurementSpec, PlantKind, PlantSpec,
+    ReferenceSpec, Scenario, StartValue,
 };
 use anyhow::{bail, ensure, Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -45,7 +54,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 /// The parameters of a run in column order, with their defaults.
-pub const PARAMETERS: [(&str, Value); 14] = [
+pub const PARAMETERS: [(&str, Value); 23] = [
     ("controller", Value::Text("prnn-abc")),
     ("plant", Value::Text("analytic")),
     ("x1", Value::Num(0.2)),
@@ -60,6 +69,15 @@ pub const PARAMETERS: [(&str, Value); 14] = [
     ("disturbance_omega", Value::Num(2.0)),
     ("stop_time", Value::Num(10.0)),
     ("analytic_substeps", Value::Num(4.0)),
+    ("model_error_m_c", Value::Num(0.0)),
+    ("model_error_m", Value::Num(0.0)),
+    ("model_error_l", Value::Num(0.0)),
+    ("disturbance_constant", Value::Num(0.0)),
+    ("noise_x1", Value::Num(0.0)),
+    ("noise_x2", Value::Num(0.0)),
+    ("noise_x2_dot", Value::Num(0.0)),
+    ("delay", Value::Num(0.0)),
+    ("acceleration_source", Value::Num(0.0)),
 ];
 
 /// The metric columns of `runs.csv`, after the parameters.
@@ -335,7 +353,12 @@ impl Sweep {
 
     /// The controller, plant and scenario of run `i`.
     pub fn scenario(&self, i: usize) -> Result<(ControllerKind, PlantKind, Scenario)> {
-        run_scenario(&self.values(i))
+        let (kind, plant, mut scenario) = run_scenario(&self.values(i))?;
+        if let Some((_, seed)) = self.sample {
+            let draw = (i / self.crossed()) as u64;
+            scenario.measurement.seed = SplitMix64::new(seed ^ 0x5eed_0f_0015e, draw).next_u64();
+        }
+        Ok((kind, plant, scenario))
     }
 }
 
@@ -354,6 +377,38 @@ pub fn run_scenario(values: &[RunValue]) -> Result<(ControllerKind, PlantKind, S
     let truth = prnn_abc::ModelParams::default();
     let e = num(4);
     ensure!(e > -1.0, "model_error = {e}: must be > -1");
+    let (e_mc, e_m, e_l) = (num(14), num(15), num(16));
+    for (name, v) in [
+        ("model_error_m_c", e_mc),
+        ("model_error_m", e_m),
+        ("model_error_l", e_l),
+    ] {
+        ensure!(v > -1.0, "{name} = {v}: must be > -1");
+    }
+    let constant = num(17);
+    let amplitude = num(10);
+    ensure!(
+        constant == 0.0 || amplitude == 0.0,
+        "disturbance = {amplitude} and disturbance_constant = {constant}: give one of them"
+    );
+    let noise = [
+        ("noise_x1", num(18)),
+        ("noise_x2", num(19)),
+        ("noise_x2_dot", num(20)),
+    ];
+    for (name, v) in noise {
+        ensure!(v >= 0.0, "{name} = {v}: a standard deviation must be >= 0");
+    }
+    let delay = num(21);
+    ensure!(
+        (0.0..=1000.0).contains(&delay) && delay.fract() == 0.0,
+        "delay = {delay}: a whole number of steps from 0 to 1000"
+    );
+    let source = num(22);
+    ensure!(
+        source == 0.0 || source == 1.0,
+        "acceleration_source = {source}: 0 (finite difference) or 1 (measured)"
+    );
     let u_max = num(5);
     ensure!(u_max > 0.0, "u_max = {u_max}: must be > 0");
     let substeps = num(13);
@@ -368,13 +423,15 @@ pub fn run_scenario(values: &[RunValue]) -> Result<(ControllerKind, PlantKind, S
         ("c1", num(6)),
         ("c2", num(7)),
         ("prnn_rate", num(8)),
-        ("m_c", truth.m_c * (1.0 + e)),
-        ("m", truth.m * (1.0 + e)),
-        ("l", truth.l * (1.0 + e)),
+        ("m_c", truth.m_c * (1.0 + e) * (1.0 + e_mc)),
+        ("m", truth.m * (1.0 + e) * (1.0 + e_m)),
+        ("l", truth.l * (1.0 + e) * (1.0 + e_l)),
     ] {
         c.insert(k.to_string(), StartValue::Real(v));
     }
-    let amplitude = num(10);
+    if source == 1.0 {
+        c.insert("acceleration_source".into(), StartValue::Integer(1));
+    }
     let scenario = Scenario {
         description: String::new(),
         stop_time: num(12),
@@ -386,7 +443,15 @@ pub fn run_scenario(values: &[RunValue]) -> Result<(ControllerKind, PlantKind, S
             vc: 0.0,
         },
         reference: ReferenceSpec::default(),
-        disturbance: if amplitude == 0.0 {
+        disturbance: if constant != 0.0 {
+            DisturbanceSpec {
+                kind: DisturbanceKind::Step,
+                amplitude: None,
+                omega: None,
+                time: Some(0.0),
+                value: Some(constant),
+            }
+        } else if amplitude == 0.0 {
             DisturbanceSpec::default()
         } else {
             DisturbanceSpec {
@@ -402,6 +467,13 @@ pub fn run_scenario(values: &[RunValue]) -> Result<(ControllerKind, PlantKind, S
             kind: plant,
             analytic_substeps: substeps as u32,
             ..PlantSpec::default()
+        },
+        measurement: MeasurementSpec {
+            noise_x1: num(18),
+            noise_x2: num(19),
+            noise_x2_dot: num(20),
+            delay: delay as u32,
+            seed: 0,
         },
     };
     scenario.validate()?;
