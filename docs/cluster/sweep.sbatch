@@ -8,7 +8,7 @@
 #       "prnn-cosim sweep-merge out/mc/part-* --out out/mc/merged"
 #
 # Each task reads SLURM_ARRAY_TASK_ID, SLURM_ARRAY_TASK_MIN and SLURM_ARRAY_TASK_COUNT itself:
-# `prnn-cosim sweep` without --shard runs the runs with id mod COUNT = ID - MIN. The results land
+# `prnn-cosim sweep` without --shard runs part ID - MIN of COUNT (see docs/cluster/README.md). The results land
 # on the shared file system under OUT/part-<task>; sweep-merge joins them and fails if a task's
 # part is missing or ran twice.
 #

@@ -65,6 +65,12 @@ target/release/prnn-cosim sweep-merge target/sweep-check/part-0 target/sweep-che
     --out target/sweep-check/merged > target/sweep-check/merge.log
 head -1 target/sweep-check/merge.log
 
+step "the quick report into target/report-check (checked by tests/python/test_report.py)"
+rm -rf target/report-check
+target/release/prnn-cosim report --quick --out target/report-check --fmu target/fmu/PrnnAbc.fmu \
+    > target/report-check.log 2>&1 || { tail -20 target/report-check.log; exit 1; }
+tail -1 target/report-check.log
+
 step "firmware: the no_std core and the analytic plant on a Cortex-M4F (thumbv7em-none-eabihf; run in QEMU by tests/python/test_firmware.py)"
 # Debian's rustc-web builds core for the target from rust-web-src (-Zbuild-std, unstable: hence
 # RUSTC_BOOTSTRAP); Debian's ld.lld links it against cortex-m-rt's link.x.

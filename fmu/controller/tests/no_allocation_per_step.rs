@@ -40,6 +40,7 @@ fn controller_and_analytic_plant_steps_allocate_nothing() {
         RlsMode::Paper,
         RlsMode::Robust,
         RlsMode::Disturbance,
+        RlsMode::DisturbanceOnly,
     ] {
         let mut params = ControllerParams::default();
         params.rls.mode = mode;

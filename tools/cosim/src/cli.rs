@@ -59,8 +59,8 @@ pub enum UserCommand {
         #[arg(long)]
         log: bool,
         /// Run this controller of the master instead of the FMU as the scenario sets it:
-        /// prnn-abc, prnn-abc-robust, prnn-abc-paper-rls, prnn-abc-no-rls, exact-qp,
-        /// saturated-backstepping, lqr or mpc (a CSV per plant with time, u, u_raw, x1d, d and
+        /// prnn-abc-no-rls, exact-qp, saturated-backstepping, lqr, mpc, prnn-abc-dob,
+        /// exact-qp-dob, lqr-dob, mpc-dob, prnn-abc, prnn-abc-robust or prnn-abc-paper-rls (a CSV per plant with time, u, u_raw, x1d, d and
         /// the plant's state, and the run's metrics printed; no PNG).
         #[arg(long)]
         controller: Option<crate::controllers::ControllerKind>,
@@ -141,7 +141,7 @@ pub enum UserCommand {
         /// Worker threads, at least 1 (default: one per core).
         #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
         threads: Option<u32>,
-        /// Run only part K of N (K from 0 to N-1): the runs with id mod N = K.
+        /// Run only part K of N (K from 0 to N-1): the runs with (id + id / N) mod N = K.
         #[arg(long, value_name = "K/N")]
         shard: Option<sweep::Shard>,
         /// The number of parts when the index comes from JOB_COMPLETION_INDEX.
@@ -182,6 +182,10 @@ pub enum UserCommand {
         /// Points per axis of the region-of-attraction grids.
         #[arg(long, default_value_t = 31)]
         roa_points: usize,
+        /// A quick version (a few draws per sample, 5 x 5 grids, a short tuning sweep): every
+        /// section and file, not the figures to quote.
+        #[arg(long)]
+        quick: bool,
     },
     /// Measures the cost of a control period piece by piece, the master's period against fmpy
     /// driving the same FMU, and optionally the wall time of a sweep.
@@ -485,6 +489,7 @@ pub fn execute(command: UserCommand, source: &dyn FmuSource) -> Result<()> {
             scenarios,
             robustness,
             roa_points,
+            quick,
         } => {
             let options = crate::report::Options {
                 out,
@@ -492,6 +497,7 @@ pub fn execute(command: UserCommand, source: &dyn FmuSource) -> Result<()> {
                 scenarios,
                 robustness,
                 roa_points,
+                quick,
             };
             let path = crate::report::run(&options)?;
             println!("wrote {}", path.display());

@@ -884,10 +884,14 @@ pub fn make_law<'a>(
         ControllerKind::ExactQp | ControllerKind::ExactQpDob => Box::new(ExactQp::new(s, dob)),
         ControllerKind::SaturatedBackstepping => Box::new(SaturatedBackstepping(s)),
         ControllerKind::Lqr | ControllerKind::LqrDob => {
-            Box::new(Lqr::new(s, Weights::default(), h, dob))
+            Box::new(Lqr::new(s, scenario.lqr_weights, h, dob))
         }
         ControllerKind::Mpc | ControllerKind::MpcDob => {
-            Box::new(Mpc::new(s, MpcSettings::default(), h, dob)?)
+            let mpc = MpcSettings {
+                weights: scenario.lqr_weights,
+                ..MpcSettings::default()
+            };
+            Box::new(Mpc::new(s, mpc, h, dob)?)
         }
         other => bail!("{} runs through the FMU", other.name()),
     })

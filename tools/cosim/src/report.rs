@@ -1,19 +1,26 @@
 //! `report`: PRNN-ABC against the baselines, written to `out/report/`: `REPORT.md`,
-//! `results.json` (one row per shipped scenario, controller and plant), `roa.json`, `lag.json`,
-//! the robustness sweep's `robustness/runs.csv` and `summary.json`, and the figures.
+//! `headline.md`, the data behind every number (`results.json`, `roa.json`, `lag.json`,
+//! `robustness.json` with the samples' `robustness/<sample>/runs.csv`, `tuning.json`,
+//! `sensitivity.json`, `cost.json`), `citations.json` (every number of the headline and the
+//! claims with the datum it comes from) and the figures.
 //!
-//! Every number in the report is computed by this command from the shipped scenarios and sweep
-//! files; nothing is copied in.
+//! Every number in the report is computed by this command from the shipped scenarios, the
+//! robustness sweep file and the grids written in this module; nothing is copied in. The
+//! controllers are compared in groups of what they know ([`Knowledge`]): the fixed model, the
+//! fixed model plus the disturbance estimate every controller can have, and adapted parameters.
 
-use crate::controllers::ControllerKind;
+use crate::controllers::{ControllerKind, Knowledge};
 use crate::evaluate::{evaluate, Outcome};
 use crate::fmi_import::Fmu;
-use crate::scenario::{PlantKind, Scenario};
-use crate::sweep::{self, Sweep};
+use crate::roa::{grid_map, RecoverableSet, RoaMap};
+use crate::scenario::{PlantKind, Scenario, StartValue};
+use crate::stats::{bootstrap_mean_ci, mean, sign_test, wilson};
+use crate::sweep::{self, RunOutcomes, Sweep};
 use anyhow::{Context, Result};
 use plotters::prelude::*;
 use rayon::prelude::*;
 use serde::Serialize;
+use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -25,6 +32,8 @@ pub struct ResultRow {
     pub scenario: String,
     /// The controller's name.
     pub controller: String,
+    /// What the controller knows ([`Knowledge::title`]).
+    pub group: String,
     /// The plant's name.
     pub plant: String,
     /// Whether the pole fell (|x1| reached pi/2).
@@ -47,23 +56,6 @@ pub struct ResultRow {
     pub balance_time: f64,
 }
 
-/// One region-of-attraction map.
-#[derive(Debug, Clone, Serialize)]
-pub struct RoaMap {
-    /// The controller's name.
-    pub controller: String,
-    /// The controller's model error (its m_c, m, l are 1 + this times the plant's).
-    pub model_error: f64,
-    /// Initial angles in rad (columns).
-    pub x1: Vec<f64>,
-    /// Initial rates in rad/s (rows).
-    pub x2: Vec<f64>,
-    /// `balanced[row][column]`: balanced within 5 s.
-    pub balanced: Vec<Vec<bool>>,
-    /// Fraction of the grid balanced.
-    pub fraction: f64,
-}
-
 /// One point of the network-lag study.
 #[derive(Debug, Clone, Serialize)]
 pub struct LagPoint {
@@ -75,6 +67,134 @@ pub struct LagPoint {
     pub step_size: f64,
     /// The run's figures.
     pub outcome: Outcome,
+}
+
+/// A paired comparison of `prnn-abc` with another controller on the same draws, by the RMS error
+/// after 5 s (a fallen run counts as the worst).
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct Paired {
+    /// Draws on which `prnn-abc` has the lower error.
+    pub prnn_abc_better: usize,
+    /// Draws on which the other controller has the lower error.
+    pub other_better: usize,
+    /// Draws with equal errors (both fell).
+    pub ties: usize,
+    /// Two-sided p-value of the exact sign test (ties left out).
+    pub p_value: f64,
+}
+
+/// One controller over a robustness sample.
+#[derive(Debug, Clone, Serialize)]
+pub struct ControllerStats {
+    /// The controller's name.
+    pub controller: String,
+    /// What it knows.
+    pub group: String,
+    /// Runs (one per draw).
+    pub runs: usize,
+    /// Runs in which the pole fell.
+    pub fell: usize,
+    /// Runs balanced within 5 s.
+    pub balanced: usize,
+    /// `balanced / runs`.
+    pub balanced_share: f64,
+    /// The 95 % Wilson interval of `balanced_share`.
+    pub balanced_ci: [f64; 2],
+    /// Mean RMS error after 5 s over the runs that did not fall, in rad.
+    pub mean_rms: f64,
+    /// Its 95 % bootstrap interval, in rad.
+    pub mean_rms_ci: [f64; 2],
+    /// Longest time the raw command lay outside the bound, in s.
+    pub max_time_outside_bound: f64,
+    /// Against `prnn-abc` on the same draws (none for `prnn-abc` itself).
+    pub versus_prnn_abc: Option<Paired>,
+}
+
+/// One robustness sample: the sweep file with a sensor variant.
+#[derive(Debug, Clone, Serialize)]
+pub struct SampleReport {
+    /// `nominal`, `noise` or `delay`.
+    pub name: String,
+    /// What the variant adds to the sweep file.
+    pub variant: String,
+    /// The sweep's description.
+    pub description: String,
+    /// Draws (each run with every controller).
+    pub draws: usize,
+    /// Wall time of the sample in s.
+    pub wall_time_s: f64,
+    /// One entry per controller, in the report's order.
+    pub controllers: Vec<ControllerStats>,
+}
+
+/// One run of the tuning sweep on `regulation-0.2`.
+#[derive(Debug, Clone, Serialize)]
+pub struct TuningPoint {
+    /// The controller's name.
+    pub controller: String,
+    /// `c1 = c2` (1/s) for the backstepping family, `r` (1/N^2) for LQR and MPC.
+    pub gain_name: String,
+    /// The gain's value.
+    pub gain: f64,
+    /// 2 % settling time in s.
+    pub settling_time: f64,
+    /// Integral of u^2 in N^2 s.
+    pub integral_u2: f64,
+    /// Whether the pole fell.
+    pub fell: bool,
+}
+
+/// `tuning.json`: the Pareto fronts and the comparison at matched settling time.
+#[derive(Debug, Clone, Serialize)]
+pub struct Tuning {
+    /// The settling time every controller is tuned to: `prnn-abc`'s at its default gains, in s.
+    pub target_settling_time: f64,
+    /// The gain sweep.
+    pub points: Vec<TuningPoint>,
+    /// Each controller tuned to the target within 2 % (absent if no gain in the searched range
+    /// reaches it).
+    pub matched: Vec<TuningPoint>,
+}
+
+/// One point of the network-rate sensitivity of `prnn-abc`.
+#[derive(Debug, Clone, Serialize)]
+pub struct SensitivityPoint {
+    /// The robustness sample's variant.
+    pub variant: String,
+    /// Network rate in 1/s.
+    pub prnn_rate: f64,
+    /// Runs.
+    pub runs: usize,
+    /// Share balanced within 5 s.
+    pub balanced_share: f64,
+    /// Mean RMS error after 5 s of the runs that did not fall, in rad.
+    pub mean_rms: f64,
+    /// Its 95 % bootstrap interval.
+    pub mean_rms_ci: [f64; 2],
+}
+
+/// The cost of one controller's period in this run.
+#[derive(Debug, Clone, Serialize)]
+pub struct Cost {
+    /// The controller's name.
+    pub controller: String,
+    /// Wall time per period of `regulation-0.2` on one thread, the analytic plant's step and
+    /// the master included, in ns (median of 3).
+    pub ns_per_period: f64,
+}
+
+/// One number of the prose and the datum it shows.
+#[derive(Debug, Clone, Serialize)]
+pub struct Citation {
+    /// The text as printed.
+    pub text: String,
+    /// The file in the report folder.
+    pub file: String,
+    /// The datum in the file: `key=value` selectors and field names, `/`-separated.
+    pub path: String,
+    /// How it is printed: `sig3` ([`fmt_num`]), `pct0` / `pct1` (100 x the value, 0 or 1
+    /// decimals), `int`.
+    pub format: String,
 }
 
 /// Report settings.
@@ -90,31 +210,17 @@ pub struct Options {
     pub robustness: PathBuf,
     /// Points per axis of the region-of-attraction grid.
     pub roa_points: usize,
+    /// The quick mode of the test command: a few draws per sample, a short tuning sweep, small
+    /// grids. Every section and file is still written.
+    pub quick: bool,
 }
 
 fn threads() -> usize {
     rayon::current_num_threads()
 }
 
-fn row(scenario: &str, kind: ControllerKind, plant: PlantKind, o: &Outcome) -> ResultRow {
-    ResultRow {
-        scenario: scenario.to_string(),
-        controller: kind.name().to_string(),
-        plant: plant.name().to_string(),
-        fell: o.fell,
-        settling_time: o.settling_time,
-        overshoot_percent: o.overshoot_percent,
-        max_abs_u: o.max_abs_u,
-        time_outside_bound: o.time_outside_bound,
-        rms_error_after_5s: o.rms_error_after_5s,
-        integral_u2: o.integral_u2,
-        max_abs_x1: o.max_abs_x1,
-        balance_time: o.balance_time,
-    }
-}
-
 /// A number for a table: 3 significant digits, `inf`, or `-` for undefined.
-fn f(v: f64) -> String {
+pub fn fmt_num(v: f64) -> String {
     if v.is_nan() {
         "-".into()
     } else if v.is_infinite() {
@@ -129,24 +235,62 @@ fn f(v: f64) -> String {
     }
 }
 
-/// A sweep from TOML text, run on all cores with the FMU; the outcomes in run order. A progress
-/// bar shows in a terminal (indicatif draws nothing elsewhere).
-fn run_sweep_text(text: &str, fmu: &Fmu) -> Result<(Sweep, sweep::RunOutcomes)> {
-    let sw = Sweep::parse(text)?;
-    let ids: Vec<usize> = (0..sw.len()).collect();
-    let bar = indicatif::ProgressBar::new(ids.len() as u64);
+use fmt_num as f;
+
+/// The numbers of the headline and the claims, each recorded with its source.
+#[derive(Default)]
+struct Cites(Vec<Citation>);
+
+impl Cites {
+    fn cite(&mut self, text: String, file: &str, path: String, format: &str) -> String {
+        self.0.push(Citation {
+            text: text.clone(),
+            file: file.into(),
+            path,
+            format: format.into(),
+        });
+        text
+    }
+    /// `v` as [`fmt_num`] prints it.
+    fn num(&mut self, v: f64, file: &str, path: String) -> String {
+        self.cite(f(v), file, path, "sig3")
+    }
+    /// `100 v` with `decimals` decimals.
+    fn pct(&mut self, v: f64, decimals: usize, file: &str, path: String) -> String {
+        let text = format!("{:.decimals$}", 100.0 * v);
+        self.cite(
+            text,
+            file,
+            path,
+            if decimals == 0 { "pct0" } else { "pct1" },
+        )
+    }
+    fn int(&mut self, v: usize, file: &str, path: String) -> String {
+        self.cite(v.to_string(), file, path, "int")
+    }
+}
+
+fn progress(len: usize) -> indicatif::ProgressBar {
+    let bar = indicatif::ProgressBar::new(len as u64);
     bar.set_style(
         indicatif::ProgressStyle::with_template("  {bar:40} {pos}/{len} runs, eta {eta}")
             .expect("a valid template"),
     );
+    bar
+}
+
+/// A sweep from TOML text, run on all cores; the outcomes in run order.
+fn run_sweep_text(text: &str, fmu: &Fmu) -> Result<(Sweep, RunOutcomes)> {
+    let sw = Sweep::parse(text)?;
+    let ids: Vec<usize> = (0..sw.len()).collect();
+    let bar = progress(ids.len());
     let outcomes = sweep::run_ids(&sw, &ids, Some(fmu), None, Some(&bar))?;
     bar.finish_and_clear();
     Ok((sw, outcomes))
 }
 
-/// The report's stages, announced as they start (one plain line each on stderr, in a terminal
-/// or not).
-const STAGES: usize = 5;
+/// The report's stages, announced as they start (one plain line each on stderr).
+const STAGES: usize = 8;
 
 fn stage(k: usize, what: &str, started: Instant) {
     eprintln!(
@@ -166,6 +310,239 @@ fn linspace(lo: f64, hi: f64, n: usize) -> Vec<f64> {
         .collect()
 }
 
+fn geomspace(lo: f64, hi: f64, n: usize) -> Vec<f64> {
+    linspace(lo.ln(), hi.ln(), n)
+        .into_iter()
+        .map(f64::exp)
+        .collect()
+}
+
+/// The sensor variants of the robustness sample: name, the sweep parameters they set, and what
+/// they mean.
+const VARIANTS: [(&str, &str, &str); 3] = [
+    ("nominal", "", "the sweep file as it is"),
+    (
+        "noise",
+        "noise_x1 = 0.001\nnoise_x2 = 0.01\nnoise_x2_dot = 0.5\nacceleration_source = 1\n",
+        "white Gaussian noise of 1 mrad on x1, 0.01 rad/s on x2 and 0.5 rad/s^2 on a measured acceleration, which the estimators use (acceleration_source = 1)",
+    ),
+    (
+        "delay",
+        "delay = 1\n",
+        "the controller sees the state of the previous communication point (one period of delay)",
+    ),
+];
+
+/// The robustness sweep file's text with a variant's parameters set (and, in quick mode, `runs`
+/// cut to `draws`).
+fn variant_text(base: &str, parameters: &str, draws: Option<usize>) -> Result<String> {
+    let mut doc: toml::Table = toml::from_str(base)?;
+    let extra: toml::Table = toml::from_str(parameters)?;
+    let params = doc
+        .entry("parameters")
+        .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+    if let toml::Value::Table(t) = params {
+        for (k, v) in extra {
+            t.insert(k, v);
+        }
+    }
+    if let Some(n) = draws {
+        doc.insert("runs".into(), toml::Value::Integer(n as i64));
+    }
+    Ok(toml::to_string(&doc)?)
+}
+
+fn row(scenario: &str, kind: ControllerKind, plant: PlantKind, o: &Outcome) -> ResultRow {
+    ResultRow {
+        scenario: scenario.to_string(),
+        controller: kind.name().to_string(),
+        group: kind.knowledge().title().to_string(),
+        plant: plant.name().to_string(),
+        fell: o.fell,
+        settling_time: o.settling_time,
+        overshoot_percent: o.overshoot_percent,
+        max_abs_u: o.max_abs_u,
+        time_outside_bound: o.time_outside_bound,
+        rms_error_after_5s: o.rms_error_after_5s,
+        integral_u2: o.integral_u2,
+        max_abs_x1: o.max_abs_x1,
+        balance_time: o.balance_time,
+    }
+}
+
+fn balanced(o: &Outcome) -> bool {
+    !o.fell && o.balance_time <= 5.0
+}
+
+/// The statistics of one sample from its runs: per controller, the share balanced, the mean
+/// error and the paired comparison with `prnn-abc` on the same draws.
+fn sample_stats(sw: &Sweep, outcomes: &RunOutcomes) -> Vec<ControllerStats> {
+    let mut by: BTreeMap<String, BTreeMap<usize, Outcome>> = BTreeMap::new();
+    for (i, (values, o)) in outcomes.iter().enumerate() {
+        by.entry(values[0].to_string())
+            .or_default()
+            .insert(sw.draw(i), *o);
+    }
+    let error = |o: &Outcome| {
+        if o.fell || !o.rms_error_after_5s.is_finite() {
+            f64::INFINITY
+        } else {
+            o.rms_error_after_5s
+        }
+    };
+    let reference = by.get(ControllerKind::PrnnAbc.name()).cloned();
+    ControllerKind::ALL
+        .iter()
+        .filter_map(|&kind| {
+            let runs = by.get(kind.name())?;
+            let n = runs.len();
+            let fell = runs.values().filter(|o| o.fell).count();
+            let ok = runs.values().filter(|o| balanced(o)).count();
+            let rms: Vec<f64> = runs
+                .values()
+                .filter(|o| !o.fell && o.rms_error_after_5s.is_finite())
+                .map(|o| o.rms_error_after_5s)
+                .collect();
+            let (lo, hi) = bootstrap_mean_ci(&rms, 2000, 0x5eed);
+            let (wlo, whi) = wilson(ok, n);
+            let versus = match (&reference, kind) {
+                (_, ControllerKind::PrnnAbc) | (None, _) => None,
+                (Some(r), _) => {
+                    let (mut better, mut worse, mut ties) = (0, 0, 0);
+                    for (draw, o) in runs {
+                        let Some(p) = r.get(draw) else { continue };
+                        let (a, b) = (error(p), error(o));
+                        if a < b {
+                            better += 1;
+                        } else if b < a {
+                            worse += 1;
+                        } else {
+                            ties += 1;
+                        }
+                    }
+                    Some(Paired {
+                        prnn_abc_better: better,
+                        other_better: worse,
+                        ties,
+                        p_value: sign_test(better, worse),
+                    })
+                }
+            };
+            Some(ControllerStats {
+                controller: kind.name().into(),
+                group: kind.knowledge().title().into(),
+                runs: n,
+                fell,
+                balanced: ok,
+                balanced_share: ok as f64 / n.max(1) as f64,
+                balanced_ci: [wlo, whi],
+                mean_rms: mean(&rms),
+                mean_rms_ci: [lo, hi],
+                max_time_outside_bound: runs
+                    .values()
+                    .map(|o| o.time_outside_bound)
+                    .fold(0.0, f64::max),
+                versus_prnn_abc: versus,
+            })
+        })
+        .collect()
+}
+
+/// The backstepping family tuned by `c1 = c2`, the linear-quadratic one by `r`.
+fn tuned_by_r(kind: ControllerKind) -> bool {
+    matches!(
+        kind,
+        ControllerKind::Lqr | ControllerKind::Mpc | ControllerKind::LqrDob | ControllerKind::MpcDob
+    )
+}
+
+/// `scenario` with the gain of `kind` set to `gain`.
+fn with_gain(scenario: &Scenario, kind: ControllerKind, gain: f64) -> Scenario {
+    let mut s = scenario.clone();
+    if tuned_by_r(kind) {
+        s.lqr_weights.r = gain;
+    } else {
+        for key in ["c1", "c2"] {
+            s.controller.insert(key.into(), StartValue::Real(gain));
+        }
+    }
+    s
+}
+
+fn tuning_point(
+    kind: ControllerKind,
+    fmu: &Fmu,
+    scenario: &Scenario,
+    gain: f64,
+) -> Result<TuningPoint> {
+    let sc = with_gain(scenario, kind, gain);
+    let o = evaluate(kind, Some(fmu), &sc, PlantKind::Analytic, true, &mut |_| {})?;
+    Ok(TuningPoint {
+        controller: kind.name().into(),
+        gain_name: if tuned_by_r(kind) { "r" } else { "c1 = c2" }.into(),
+        gain,
+        settling_time: o.settling_time,
+        integral_u2: o.integral_u2,
+        fell: o.fell,
+    })
+}
+
+/// The controllers of the tuning study.
+const TUNED: [ControllerKind; 7] = [
+    ControllerKind::PrnnAbc,
+    ControllerKind::PrnnAbcNoRls,
+    ControllerKind::ExactQp,
+    ControllerKind::SaturatedBackstepping,
+    ControllerKind::Lqr,
+    ControllerKind::Mpc,
+    ControllerKind::LqrDob,
+];
+
+/// The gain of `kind` whose settling time is within 2 % of `target`, by bisection in the log of
+/// the gain between the two points of the sweep that bracket it.
+fn match_settling(
+    kind: ControllerKind,
+    fmu: &Fmu,
+    scenario: &Scenario,
+    points: &[TuningPoint],
+    target: f64,
+) -> Result<Option<TuningPoint>> {
+    let mut mine: Vec<&TuningPoint> = points
+        .iter()
+        .filter(|p| p.controller == kind.name() && !p.fell && p.settling_time.is_finite())
+        .collect();
+    mine.sort_by(|a, b| a.gain.total_cmp(&b.gain));
+    let bracket = mine.windows(2).find(|w| {
+        let (a, b) = (w[0].settling_time - target, w[1].settling_time - target);
+        a == 0.0 || a.signum() != b.signum()
+    });
+    let Some(w) = bracket else { return Ok(None) };
+    let (mut lo, mut hi) = (w[0].clone(), w[1].clone());
+    for _ in 0..40 {
+        for p in [&lo, &hi] {
+            if (p.settling_time - target).abs() <= 0.02 * target {
+                return Ok(Some(p.clone()));
+            }
+        }
+        let mid = (lo.gain.ln() * 0.5 + hi.gain.ln() * 0.5).exp();
+        let p = tuning_point(kind, fmu, scenario, mid)?;
+        if p.fell || !p.settling_time.is_finite() {
+            return Ok(None);
+        }
+        if (p.settling_time - target).signum() == (lo.settling_time - target).signum() {
+            lo = p;
+        } else {
+            hi = p;
+        }
+    }
+    Ok(None)
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
 /// Runs every part of the report and writes it; returns the path of REPORT.md.
 pub fn run(options: &Options) -> Result<PathBuf> {
     let started = Instant::now();
@@ -174,6 +551,7 @@ pub fn run(options: &Options) -> Result<PathBuf> {
         .with_context(|| format!("creating the output folder {}", out.display()))?;
     let fmu = Fmu::load(&options.fmu)?;
     let mut timings = Vec::new();
+    let quick = options.quick;
 
     // 1. Every shipped scenario, every controller, both plants.
     stage(
@@ -211,9 +589,6 @@ pub fn run(options: &Options) -> Result<PathBuf> {
         out.join("results.json"),
         serde_json::to_string_pretty(&rows)? + "\n",
     )?;
-    timings.push(("scenarios", t0.elapsed().as_secs_f64()));
-
-    // Trajectories of every controller for three scenarios on the analytic plant.
     let mut trajectory_figures = Vec::new();
     for name in ["regulation-0.5", "tracking", "adaptation"] {
         let Some((_, sc)) = scenarios.iter().find(|(n, _)| n == name) else {
@@ -229,63 +604,89 @@ pub fn run(options: &Options) -> Result<PathBuf> {
                 Ok((kind, trace))
             })
             .collect::<Result<_>>()?;
+        let bound = crate::controllers::BaselineSettings::of(sc)?;
         let file = format!("controllers-{name}.png");
-        plot_traces(&out.join(&file), name, &traces)?;
+        plot_traces(&out.join(&file), name, &traces, (bound.u_min, bound.u_max))?;
         trajectory_figures.push((name, file));
     }
+    timings.push(("scenarios", t0.elapsed().as_secs_f64()));
 
-    // 2. Regions of attraction at a 10 N bound.
-    stage(2, "regions of attraction", started);
+    // 2. The cost of a period of each controller.
+    stage(2, "the cost of a period of each controller", started);
     let t0 = Instant::now();
-    let n = options.roa_points.max(3);
-    let x1s = linspace(-1.2, 1.2, n);
-    let x2s = linspace(-4.0, 4.0, n);
-    let mut cases: Vec<(ControllerKind, f64)> =
-        ControllerKind::ALL.iter().map(|&k| (k, 0.0)).collect();
-    for kind in [
-        ControllerKind::PrnnAbc,
-        ControllerKind::PrnnAbcRobust,
-        ControllerKind::PrnnAbcPaperRls,
-        ControllerKind::PrnnAbcNoRls,
-    ] {
-        cases.push((kind, -0.5));
-        cases.push((kind, 0.5));
-    }
-    let mut maps = Vec::new();
-    for (kind, e) in cases {
-        let text = format!(
-            "[parameters]\ncontroller = \"{}\"\nmodel_error = {e:?}\nu_max = 10.0\nstop_time = 6.0\nx2 = {}\nx1 = {}\n",
-            kind.name(),
-            list(&x2s),
-            list(&x1s)
-        );
-        let (_, outcomes) = run_sweep_text(&text, &fmu)?;
-        let balanced: Vec<Vec<bool>> = outcomes
-            .chunks(n)
-            .map(|r| {
-                r.iter()
-                    .map(|(_, o)| !o.fell && o.balance_time <= 5.0)
-                    .collect()
-            })
-            .collect();
-        let count = balanced.iter().flatten().filter(|&&b| b).count();
-        maps.push(RoaMap {
-            controller: kind.name().to_string(),
-            model_error: e,
-            x1: x1s.clone(),
-            x2: x2s.clone(),
-            balanced,
-            fraction: count as f64 / (n * n) as f64,
+    let reg02 = scenarios
+        .iter()
+        .find(|(n, _)| n == "regulation-0.2")
+        .map(|(_, s)| s.clone())
+        .context("the scenario regulation-0.2 is needed for the cost and tuning studies")?;
+    let mut costs = Vec::new();
+    for kind in ControllerKind::ALL {
+        let mut samples = Vec::new();
+        for _ in 0..3 {
+            let t = Instant::now();
+            let o = evaluate(
+                kind,
+                Some(&fmu),
+                &reg02,
+                PlantKind::Analytic,
+                false,
+                &mut |_| {},
+            )?;
+            samples.push(t.elapsed().as_secs_f64() * 1e9 / o.periods.max(1) as f64);
+        }
+        costs.push(Cost {
+            controller: kind.name().into(),
+            ns_per_period: median(samples),
         });
     }
+    std::fs::write(
+        out.join("cost.json"),
+        serde_json::to_string_pretty(&costs)? + "\n",
+    )?;
+    timings.push(("cost per period", t0.elapsed().as_secs_f64()));
+
+    // 3. Regions of attraction at a 10 N bound.
+    stage(3, "regions of attraction", started);
+    let t0 = Instant::now();
+    let n = if quick { 5 } else { options.roa_points.max(3) };
+    let x1s = linspace(-1.2, 1.2, n);
+    let x2s = linspace(-4.0, 4.0, n);
+    let cases: Vec<(ControllerKind, f64, f64)> = ControllerKind::ALL
+        .iter()
+        .flat_map(|&k| {
+            [
+                (k, 0.0, 0.0),
+                (k, -0.5, 0.0),
+                (k, 0.5, 0.0),
+                (k, 0.0, ROA_DISTURBANCE),
+            ]
+        })
+        .collect();
+    let bar = progress(cases.len() * n * n);
+    let mut maps = Vec::new();
+    for (kind, e, d) in cases {
+        maps.push(grid_map(
+            kind,
+            e,
+            d,
+            10.0,
+            &x1s,
+            &x2s,
+            6.0,
+            Some(&fmu),
+            Some(&bar),
+        )?);
+    }
+    bar.finish_and_clear();
     for m in &maps {
-        plot_roa(&out.join(roa_file(m)), m)?;
+        let set = RecoverableSet::new(&prnn_abc::ModelParams::default(), 10.0, m.disturbance);
+        plot_roa(&out.join(roa_file(m)), m, &set)?;
     }
     std::fs::write(out.join("roa.json"), serde_json::to_string(&maps)? + "\n")?;
     timings.push(("regions of attraction", t0.elapsed().as_secs_f64()));
 
-    // 3. The network's lag: rate and step size, from 0.5 rad at 10 N (the bound is active).
-    stage(3, "the network's lag by rate and step size", started);
+    // 4. The network's lag: rate and step size, from 0.5 rad at 10 N (the bound is active).
+    stage(4, "the network's lag by rate and step size", started);
     let t0 = Instant::now();
     let rates = [10.0, 30.0, 100.0, 300.0, 1e3, 3e3, 1e4, 3e4, 1e5];
     let steps = [1e-4, 2e-4, 5e-4, 1e-3, 2e-3, 5e-3, 1e-2];
@@ -304,7 +705,7 @@ pub fn run(options: &Options) -> Result<PathBuf> {
         ),
         &fmu,
     )?;
-    let lag = |runs: &sweep::RunOutcomes| -> Vec<LagPoint> {
+    let lag = |runs: &RunOutcomes| -> Vec<LagPoint> {
         runs.iter()
             .map(|(v, o)| LagPoint {
                 controller: v[0].to_string(),
@@ -324,115 +725,478 @@ pub fn run(options: &Options) -> Result<PathBuf> {
     plot_lag(&out.join("network-lag.png"), &lag_rate, &lag_step)?;
     timings.push(("network lag", t0.elapsed().as_secs_f64()));
 
-    // 4. Robustness: the shipped sweep file through the sweep command's engine.
-    stage(4, "the robustness sample", started);
+    // 5. Robustness: the shipped sweep file and its sensor variants.
+    stage(5, "the robustness samples (nominal, noise, delay)", started);
     let t0 = Instant::now();
-    let robust = Sweep::load(&options.robustness)?;
-    let robust_dir = out.join("robustness");
-    let robust_summary = sweep::run(
-        &robust,
-        &robust_dir,
-        &sweep::Options {
-            threads: None,
-            shard: None,
-            fmu: Some(options.fmu.clone()),
-            progress: true,
-        },
+    let base = std::fs::read_to_string(&options.robustness)
+        .with_context(|| format!("reading {}", options.robustness.display()))?;
+    let mut samples = Vec::new();
+    for (name, params, variant) in VARIANTS {
+        let text = variant_text(&base, params, quick.then_some(QUICK_DRAWS))?;
+        let sw = Sweep::parse(&text)
+            .with_context(|| format!("{} ({name})", options.robustness.display()))?;
+        let t = Instant::now();
+        let (_, outcomes) = sweep::run_with_outcomes(
+            &sw,
+            &out.join("robustness").join(name),
+            &sweep::Options {
+                threads: None,
+                shard: None,
+                fmu: Some(options.fmu.clone()),
+                progress: true,
+            },
+        )?;
+        let draws = (0..sw.len()).map(|i| sw.draw(i)).max().map_or(0, |d| d + 1);
+        samples.push(SampleReport {
+            name: name.into(),
+            variant: variant.into(),
+            description: sw.description.clone(),
+            draws,
+            wall_time_s: t.elapsed().as_secs_f64(),
+            controllers: sample_stats(&sw, &outcomes),
+        });
+    }
+    std::fs::write(
+        out.join("robustness.json"),
+        serde_json::to_string_pretty(&samples)? + "\n",
     )?;
-    timings.push(("robustness sweep", t0.elapsed().as_secs_f64()));
+    timings.push(("robustness samples", t0.elapsed().as_secs_f64()));
 
-    let bounds: std::collections::BTreeMap<String, f64> = scenarios
+    // 6. Tuning: Pareto fronts and the comparison at matched settling time.
+    stage(6, "tuning: settling time against effort", started);
+    let t0 = Instant::now();
+    let k = if quick { 4 } else { 12 };
+    let gains: Vec<(ControllerKind, f64)> = TUNED
         .iter()
-        .map(|(n, sc)| {
-            let b = crate::controllers::BaselineSettings::of(sc)?;
-            Ok((n.clone(), b.u_max.max(-b.u_min)))
+        .flat_map(|&kind| {
+            let grid = if tuned_by_r(kind) {
+                geomspace(1e-4, 10.0, k)
+            } else {
+                geomspace(1.5, 30.0, k)
+            };
+            grid.into_iter().map(move |g| (kind, g))
         })
+        .collect();
+    let points: Vec<TuningPoint> = gains
+        .par_iter()
+        .map(|&(kind, g)| tuning_point(kind, &fmu, &reg02, g))
         .collect::<Result<_>>()?;
+    let target = rows
+        .iter()
+        .find(|r| {
+            r.scenario == "regulation-0.2" && r.controller == "prnn-abc" && r.plant == "analytic"
+        })
+        .map(|r| r.settling_time)
+        .unwrap_or(f64::NAN);
+    let matched: Vec<TuningPoint> = TUNED
+        .par_iter()
+        .map(|&kind| match_settling(kind, &fmu, &reg02, &points, target))
+        .collect::<Result<Vec<_>>>()?
+        .into_iter()
+        .flatten()
+        .collect();
+    let tuning = Tuning {
+        target_settling_time: target,
+        points,
+        matched,
+    };
+    std::fs::write(
+        out.join("tuning.json"),
+        serde_json::to_string_pretty(&tuning)? + "\n",
+    )?;
+    plot_pareto(&out.join("tuning-pareto.png"), &tuning)?;
+    timings.push(("tuning", t0.elapsed().as_secs_f64()));
+
+    // 7. The network rate of prnn-abc under model error, noise and delay.
+    stage(7, "sensitivity of prnn-abc to the network rate", started);
+    let t0 = Instant::now();
+    let mut sensitivity = Vec::new();
+    let draws = if quick {
+        QUICK_DRAWS
+    } else {
+        SENSITIVITY_DRAWS
+    };
+    for (name, params, _) in VARIANTS {
+        for rate in SENSITIVITY_RATES {
+            let text = variant_text(
+                &base,
+                &format!("{params}controller = \"prnn-abc\"\nprnn_rate = {rate:?}\n"),
+                Some(draws),
+            )?;
+            let (_, outcomes) = run_sweep_text(&text, &fmu)?;
+            let rms: Vec<f64> = outcomes
+                .iter()
+                .filter(|(_, o)| !o.fell && o.rms_error_after_5s.is_finite())
+                .map(|(_, o)| o.rms_error_after_5s)
+                .collect();
+            let (lo, hi) = bootstrap_mean_ci(&rms, 2000, 0x5eed);
+            sensitivity.push(SensitivityPoint {
+                variant: name.into(),
+                prnn_rate: rate,
+                runs: outcomes.len(),
+                balanced_share: outcomes.iter().filter(|(_, o)| balanced(o)).count() as f64
+                    / outcomes.len().max(1) as f64,
+                mean_rms: mean(&rms),
+                mean_rms_ci: [lo, hi],
+            });
+        }
+    }
+    std::fs::write(
+        out.join("sensitivity.json"),
+        serde_json::to_string_pretty(&sensitivity)? + "\n",
+    )?;
+    timings.push(("network-rate sensitivity", t0.elapsed().as_secs_f64()));
+
+    stage(8, "writing REPORT.md", started);
+    let data = Data {
+        rows: &rows,
+        maps: &maps,
+        lag_rate: &lag_rate,
+        lag_step: &lag_step,
+        samples: &samples,
+        tuning: &tuning,
+        sensitivity: &sensitivity,
+        costs: &costs,
+    };
+    let mut cites = Cites::default();
+    let headline_md = headline(&data, &mut cites);
     let md = write_markdown(
         options,
-        &bounds,
-        &rows,
-        &maps,
-        &lag_rate,
-        &lag_step,
-        &robust_summary,
+        &data,
+        &headline_md,
+        &mut cites,
         &trajectory_figures,
         &timings,
         started.elapsed().as_secs_f64(),
     );
-    stage(5, "writing REPORT.md and results.json", started);
     let path = out.join("REPORT.md");
     std::fs::write(&path, md)?;
+    std::fs::write(out.join("headline.md"), headline_md)?;
     std::fs::write(
-        out.join("headline.md"),
-        headline(&rows, &maps, &robust_summary),
+        out.join("citations.json"),
+        serde_json::to_string_pretty(&cites.0)? + "\n",
     )?;
     Ok(path)
 }
 
-fn roa_file(m: &RoaMap) -> String {
-    if m.model_error == 0.0 {
-        format!("region-of-attraction-{}.png", m.controller)
-    } else {
-        format!(
-            "region-of-attraction-{}-model-error-{:+.0}.png",
-            m.controller,
-            m.model_error * 100.0
-        )
+/// Draws per robustness sample and sensitivity point in quick mode.
+const QUICK_DRAWS: usize = 6;
+/// Draws per point of the network-rate sensitivity.
+const SENSITIVITY_DRAWS: usize = 200;
+/// The network rates of the sensitivity study, in 1/s.
+const SENSITIVITY_RATES: [f64; 5] = [100.0, 300.0, 1000.0, 3000.0, 10000.0];
+/// The constant disturbance of the disturbed region maps, in rad/s^2.
+const ROA_DISTURBANCE: f64 = 2.0;
+
+/// Everything the text is written from.
+struct Data<'a> {
+    rows: &'a [ResultRow],
+    maps: &'a [RoaMap],
+    lag_rate: &'a [LagPoint],
+    lag_step: &'a [LagPoint],
+    samples: &'a [SampleReport],
+    tuning: &'a Tuning,
+    sensitivity: &'a [SensitivityPoint],
+    costs: &'a [Cost],
+}
+
+impl Data<'_> {
+    fn sample(&self, name: &str) -> Option<&SampleReport> {
+        self.samples.iter().find(|s| s.name == name)
+    }
+    fn stats(&self, sample: &str, c: &str) -> Option<&ControllerStats> {
+        self.sample(sample)?
+            .controllers
+            .iter()
+            .find(|s| s.controller == c)
+    }
+    fn map(&self, c: &str, e: f64, d: f64) -> Option<&RoaMap> {
+        self.maps
+            .iter()
+            .find(|m| m.controller == c && m.model_error == e && m.disturbance == d)
+    }
+    fn result(&self, s: &str, c: &str, p: &str) -> Option<&ResultRow> {
+        self.rows
+            .iter()
+            .find(|r| r.scenario == s && r.controller == c && r.plant == p)
+    }
+    fn matched(&self, c: &str) -> Option<&TuningPoint> {
+        self.tuning.matched.iter().find(|p| p.controller == c)
     }
 }
 
-fn find<'a>(rows: &'a [ResultRow], s: &str, c: &str, p: &str) -> Option<&'a ResultRow> {
-    rows.iter()
-        .find(|r| r.scenario == s && r.controller == c && r.plant == p)
+fn stats_path(sample: &str, c: &str, field: &str) -> String {
+    format!("name={sample}/controllers/controller={c}/{field}")
 }
 
-const REGULATION: [&str; 3] = ["regulation-0.2", "regulation-0.5", "regulation-1.0"];
+fn result_path(s: &str, c: &str, p: &str, field: &str) -> String {
+    format!("scenario={s}/controller={c}/plant={p}/{field}")
+}
 
-/// The README's headline table.
-pub fn headline(rows: &[ResultRow], maps: &[RoaMap], robust: &sweep::Summary) -> String {
+fn roa_path(c: &str, e: f64, d: f64, field: &str) -> String {
+    format!("controller={c}/model_error={e:?}/disturbance={d:?}/{field}")
+}
+
+/// The README's headline: a table per group, then what the numbers say.
+pub fn headline_table(
+    data_rows: &[ResultRow],
+    samples: &[SampleReport],
+    maps: &[RoaMap],
+) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "| controller | regulation runs balanced (of 6) | mean 2 % settling time, regulation, analytic / s | mean integral u^2, regulation, analytic / N^2 s | region of attraction at 10 N (share of grid) | robustness sample: balanced | robustness: mean RMS error after 5 s / rad | longest raw command outside the bound, all scenarios / s |"
+        "| group | controller | robustness sample: balanced [95 % CI] | mean RMS error after 5 s / rad [95 % CI] | `prnn-abc` better / other better (sign test p) | regulation-0.2: settling / s, integral u^2 / N^2 s | share of the recoverable set at 10 N |"
     );
-    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|");
+    let nominal = samples.iter().find(|x| x.name == "nominal");
     for kind in ControllerKind::ALL {
         let c = kind.name();
-        let reg: Vec<&ResultRow> = rows
+        let st = nominal.and_then(|x| x.controllers.iter().find(|s| s.controller == c));
+        let reg = data_rows
             .iter()
-            .filter(|r| r.controller == c && REGULATION.contains(&r.scenario.as_str()))
-            .collect();
-        let balanced = reg
-            .iter()
-            .filter(|r| !r.fell && r.balance_time <= 5.0)
-            .count();
-        let analytic: Vec<&&ResultRow> = reg.iter().filter(|r| r.plant == "analytic").collect();
-        let mean = |g: &dyn Fn(&ResultRow) -> f64| {
-            analytic.iter().map(|r| g(r)).sum::<f64>() / analytic.len().max(1) as f64
-        };
+            .find(|r| r.scenario == "regulation-0.2" && r.controller == c && r.plant == "analytic");
         let roa = maps
             .iter()
-            .find(|m| m.controller == c && m.model_error == 0.0)
-            .map(|m| m.fraction)
-            .unwrap_or(f64::NAN);
-        let rb = robust.controllers.get(c);
-        let outside = rows
-            .iter()
-            .filter(|r| r.controller == c)
-            .map(|r| r.time_outside_bound)
-            .fold(0.0, f64::max);
+            .find(|m| m.controller == c && m.model_error == 0.0 && m.disturbance == 0.0);
         let _ = writeln!(
             s,
-            "| `{c}` | {balanced} | {} | {} | {:.0} % | {} | {} | {} |",
-            f(mean(&|r| r.settling_time)),
-            f(mean(&|r| r.integral_u2)),
-            100.0 * roa,
-            rb.map(|r| format!("{:.0} %", 100.0 * r.success_rate))
+            "| {} | `{c}` | {} | {} | {} | {} | {} |",
+            kind.knowledge().title(),
+            st.map(|x| format!(
+                "{:.1} % [{:.1}, {:.1}]",
+                100.0 * x.balanced_share,
+                100.0 * x.balanced_ci[0],
+                100.0 * x.balanced_ci[1]
+            ))
+            .unwrap_or_else(|| "-".into()),
+            st.map(|x| format!(
+                "{} [{}, {}]",
+                f(x.mean_rms),
+                f(x.mean_rms_ci[0]),
+                f(x.mean_rms_ci[1])
+            ))
+            .unwrap_or_else(|| "-".into()),
+            st.and_then(|x| x.versus_prnn_abc)
+                .map(|p| format!(
+                    "{} / {} (p = {})",
+                    p.prnn_abc_better,
+                    p.other_better,
+                    f(p.p_value)
+                ))
                 .unwrap_or_else(|| "-".into()),
-            rb.map(|r| f(r.mean_rms_error_after_5s))
+            reg.map(|r| format!("{}, {}", f(r.settling_time), f(r.integral_u2)))
                 .unwrap_or_else(|| "-".into()),
-            f(outside)
+            roa.map(|m| format!("{:.1} %", 100.0 * m.share_of_recoverable))
+                .unwrap_or_else(|| "-".into()),
+        );
+    }
+    s
+}
+
+fn headline(d: &Data, cites: &mut Cites) -> String {
+    let mut s = headline_table(d.rows, d.samples, d.maps);
+    let _ = writeln!(s);
+    let r = "robustness.json";
+    // The best mean error of the nominal sample.
+    if let Some(nominal) = d.sample("nominal") {
+        let ranked: Vec<&ControllerStats> = {
+            let mut v: Vec<&ControllerStats> = nominal
+                .controllers
+                .iter()
+                .filter(|c| c.mean_rms.is_finite())
+                .collect();
+            v.sort_by(|a, b| a.mean_rms.total_cmp(&b.mean_rms));
+            v
+        };
+        if let (Some(best), Some(ours)) = (ranked.first(), d.stats("nominal", "prnn-abc")) {
+            let draws = cites.int(nominal.draws, r, "name=nominal/draws".into());
+            let b = &best.controller;
+            let bm = cites.num(best.mean_rms, r, stats_path("nominal", b, "mean_rms"));
+            let blo = cites.num(
+                best.mean_rms_ci[0],
+                r,
+                stats_path("nominal", b, "mean_rms_ci/0"),
+            );
+            let bhi = cites.num(
+                best.mean_rms_ci[1],
+                r,
+                stats_path("nominal", b, "mean_rms_ci/1"),
+            );
+            let om = cites.num(
+                ours.mean_rms,
+                r,
+                stats_path("nominal", "prnn-abc", "mean_rms"),
+            );
+            let olo = cites.num(
+                ours.mean_rms_ci[0],
+                r,
+                stats_path("nominal", "prnn-abc", "mean_rms_ci/0"),
+            );
+            let ohi = cites.num(
+                ours.mean_rms_ci[1],
+                r,
+                stats_path("nominal", "prnn-abc", "mean_rms_ci/1"),
+            );
+            let _ = write!(
+                s,
+                "**Tracking under model error.** Over the robustness sample ({draws} draws, every controller on each) the lowest mean RMS error after 5 s is `{b}`'s, {bm} rad [{blo}, {bhi}]; `prnn-abc` (the FMU's default) has {om} rad [{olo}, {ohi}]."
+            );
+            if b != "prnn-abc" {
+                if let Some(p) = best.versus_prnn_abc {
+                    let w = cites.int(
+                        p.other_better,
+                        r,
+                        stats_path("nominal", b, "versus_prnn_abc/other_better"),
+                    );
+                    let l = cites.int(
+                        p.prnn_abc_better,
+                        r,
+                        stats_path("nominal", b, "versus_prnn_abc/prnn_abc_better"),
+                    );
+                    let pv = cites.num(
+                        p.p_value,
+                        r,
+                        stats_path("nominal", b, "versus_prnn_abc/p_value"),
+                    );
+                    let _ = write!(
+                        s,
+                        " On the same draws `{b}` has the lower error {w} times and `prnn-abc` {l} times (sign test p = {pv})."
+                    );
+                }
+            }
+            let _ = writeln!(s);
+            let _ = writeln!(s);
+        }
+        // The disturbance estimate against the parameter adaptation, within the family.
+        if let (Some(dob), Some(ours), Some(fixed)) = (
+            d.stats("nominal", "prnn-abc-dob"),
+            d.stats("nominal", "prnn-abc"),
+            d.stats("nominal", "prnn-abc-no-rls"),
+        ) {
+            let fm = cites.num(
+                fixed.mean_rms,
+                r,
+                stats_path("nominal", "prnn-abc-no-rls", "mean_rms"),
+            );
+            let dm = cites.num(
+                dob.mean_rms,
+                r,
+                stats_path("nominal", "prnn-abc-dob", "mean_rms"),
+            );
+            let om = cites.num(
+                ours.mean_rms,
+                r,
+                stats_path("nominal", "prnn-abc", "mean_rms"),
+            );
+            let _ = write!(
+                s,
+                "**What each estimate adds.** Within the PRNN-ABC family the mean error goes from {fm} rad with the fixed model to {dm} rad with the disturbance estimate alone (`prnn-abc-dob`) and {om} rad with the parameters adapted as well (`prnn-abc`)."
+            );
+            if let Some(p) = dob.versus_prnn_abc {
+                let a = cites.int(
+                    p.prnn_abc_better,
+                    r,
+                    stats_path("nominal", "prnn-abc-dob", "versus_prnn_abc/prnn_abc_better"),
+                );
+                let b = cites.int(
+                    p.other_better,
+                    r,
+                    stats_path("nominal", "prnn-abc-dob", "versus_prnn_abc/other_better"),
+                );
+                let pv = cites.num(
+                    p.p_value,
+                    r,
+                    stats_path("nominal", "prnn-abc-dob", "versus_prnn_abc/p_value"),
+                );
+                let _ = write!(
+                    s,
+                    " The parameter RLS lowers the error against the disturbance estimate alone on {a} draws and raises it on {b} (p = {pv})."
+                );
+            }
+            let _ = writeln!(s);
+            let _ = writeln!(s);
+        }
+    }
+    // Matched tuning.
+    let t = "tuning.json";
+    if let Some(ours) = d.matched("prnn-abc") {
+        let target = cites.num(
+            d.tuning.target_settling_time,
+            t,
+            "target_settling_time".into(),
+        );
+        let _ = write!(
+            s,
+            "**Effort at equal speed.** Each controller's gain tuned so that it settles `regulation-0.2` in {target} s (within 2 %, `prnn-abc`'s settling at its defaults):"
+        );
+        let mut parts = Vec::new();
+        for kind in TUNED {
+            let c = kind.name();
+            if let Some(m) = d.matched(c) {
+                let u2 = cites.num(
+                    m.integral_u2,
+                    t,
+                    format!("matched/controller={c}/integral_u2"),
+                );
+                parts.push(format!("`{c}` {u2}"));
+            } else {
+                parts.push(format!("`{c}` cannot reach it in the searched range"));
+            }
+        }
+        let _ = write!(s, " integral of u^2 (N^2 s) {}.", parts.join(", "));
+        let cheapest = d
+            .tuning
+            .matched
+            .iter()
+            .min_by(|a, b| a.integral_u2.total_cmp(&b.integral_u2));
+        if let Some(c) = cheapest {
+            let _ = write!(
+                s,
+                " The least effort at this speed is `{}`'s{}.",
+                c.controller,
+                if c.controller == ours.controller {
+                    ""
+                } else {
+                    ", not `prnn-abc`'s"
+                }
+            );
+        }
+        let _ = writeln!(s);
+        let _ = writeln!(s);
+    }
+    // Bound handling.
+    let outside = |prefix: &dyn Fn(&str) -> bool| {
+        d.rows
+            .iter()
+            .filter(|r| prefix(&r.controller))
+            .map(|r| r.time_outside_bound)
+            .fold(0.0, f64::max)
+    };
+    let prnn_raw = outside(&|c: &str| c.starts_with("prnn-abc"));
+    let mpc_raw = outside(&|c: &str| c.starts_with("mpc"));
+    let worst = d
+        .rows
+        .iter()
+        .filter(|r| r.controller.starts_with("prnn-abc"))
+        .max_by(|a, b| a.time_outside_bound.total_cmp(&b.time_outside_bound));
+    if let Some(w) = worst {
+        let text = cites.num(
+            prnn_raw,
+            "results.json",
+            result_path(&w.scenario, &w.controller, &w.plant, "time_outside_bound"),
+        );
+        let _ = writeln!(
+            s,
+            "**The bound.** Every controller's applied force stays within the bound (the FMU projects the network's output, ERRATA B.2). The network's raw output `u_prnn` lies outside it for up to {text} s of a shipped scenario's run (`{}` on `{}`, {} plant); the MPC's raw command {} (a hard constraint of its QP).\n",
+            w.controller,
+            w.scenario,
+            w.plant,
+            if mpc_raw == 0.0 {
+                "never does".to_string()
+            } else {
+                "does too".to_string()
+            }
         );
     }
     s
@@ -441,12 +1205,9 @@ pub fn headline(rows: &[ResultRow], maps: &[RoaMap], robust: &sweep::Summary) ->
 #[allow(clippy::too_many_arguments)]
 fn write_markdown(
     options: &Options,
-    bounds: &std::collections::BTreeMap<String, f64>,
-    rows: &[ResultRow],
-    maps: &[RoaMap],
-    lag_rate: &[LagPoint],
-    lag_step: &[LagPoint],
-    robust: &sweep::Summary,
+    d: &Data,
+    headline_md: &str,
+    cites: &mut Cites,
     trajectories: &[(&str, String)],
     timings: &[(&str, f64)],
     total: f64,
@@ -455,11 +1216,12 @@ fn write_markdown(
     let w = &mut s;
     let _ = writeln!(
         w,
-        "# PRNN-ABC against saturated backstepping, the exact QP, LQR and MPC\n"
+        "# PRNN-ABC against saturated backstepping, the exact QP, LQR and MPC, with and without a disturbance estimate\n"
     );
     let _ = writeln!(
         w,
-        "Written by `prnn-cosim report` (or `cargo xtask report`) in {total:.0} s on {} threads. Every number below comes from that run: the shipped scenarios (`{}`), the sweep file `{}`, and the grids written in this section's text. The PRNN-ABC rows run the packaged FMU `{}` through the master's FMI importer; the baselines run in the master.\n",
+        "Written by `prnn-cosim report{}` (or `cargo xtask report`) in {total:.0} s on {} threads. Every number below comes from that run: the shipped scenarios (`{}`), the sweep file `{}` and its variants, and the grids written in this section's text. The PRNN-ABC rows run the packaged FMU `{}` through the master's FMI importer; the baselines run in the master.{}\n",
+        if options.quick { " --quick" } else { "" },
         threads(),
         options.scenarios.display(),
         options.robustness.display(),
@@ -467,95 +1229,189 @@ fn write_markdown(
             .fmu
             .file_name()
             .map(|n| n.to_string_lossy().into_owned())
-            .unwrap_or_default()
+            .unwrap_or_default(),
+        if options.quick {
+            " **Quick mode: a few draws per sample and small grids; the figures show that the report works, not what the controllers do.**"
+        } else {
+            ""
+        }
     );
     let _ = writeln!(w, "## Controllers\n");
-    let _ = writeln!(w, "| name | law |\n|---|---|");
-    for (name, law) in [
-        ("prnn-abc", "the FMU with its default estimator, the disturbance RLS (`rls_mode = 3`: the robust RLS plus a random-walk estimate of the disturbance, beyond the paper)"),
-        ("prnn-abc-robust", "the FMU, robust RLS (`rls_mode = 2`: theta1 fixed, box projection, bounded covariance)"),
-        ("prnn-abc-paper-rls", "the FMU, the paper's RLS (`rls_mode = 1`, eq. 36-40 as corrected by ERRATA 14-16)"),
-        ("prnn-abc-no-rls", "the FMU without adaptation (`rls_mode = 0`)"),
-        ("exact-qp", "`clip(-P/Q)`: the QP's exact minimiser, the network's limit for an infinite rate (ERRATA B.3), fixed model"),
-        ("saturated-backstepping", "`clip(-E/B)`: the QP's minimiser for R = 0 (ERRATA 11, B.3), fixed model"),
-        ("lqr", "`clip(u_ff - K z)`, z = (x1 - x1d, x2 - x1d'), K from the discrete Riccati equation of the exact ZOH discretisation at the communication step; Q = diag(100, 1), r = 0.01 (Bryson: 0.1 rad, 1 rad/s, 10 N), u_ff the linearised feedforward"),
-        ("mpc", "condensed linear MPC on the same model, 12 steps of 40 ms (0.48 s), the LQR's weights with the DARE solution as terminal weight, the bound as a hard constraint; Clarabel every 1 ms period"),
-    ] {
-        let _ = writeln!(w, "| `{name}` | {law} |");
+    let _ = writeln!(
+        w,
+        "Grouped by what they know. The disturbance estimate of the `-dob` controllers is one component of the controller crate (`prnn_abc::observer::DisturbanceObserver`): the estimate of `rls_mode = 3` with the parameters held at the model (the same random walk, q = 1 1/s, p0 = 100, the same finite-difference acceleration). `prnn-abc-dob` is the FMU with `rls_mode = 4`, which runs that estimate alone. The cost is the wall time of a period of `regulation-0.2` on one thread in this run, with the analytic plant's step (RK4, 4 substeps) and the master included (median of 3).\n"
+    );
+    let _ = writeln!(
+        w,
+        "| group | name | law | cost per period / ns |\n|---|---|---|---|"
+    );
+    for kind in ControllerKind::ALL {
+        let law = match kind {
+            ControllerKind::PrnnAbcNoRls => "the FMU without adaptation (`rls_mode = 0`)",
+            ControllerKind::ExactQp => "`clip(-P/Q)`: the QP's exact minimiser, the network's limit for an infinite rate (ERRATA B.3)",
+            ControllerKind::SaturatedBackstepping => "`clip(-E/B)`: the QP's minimiser for R = 0 (ERRATA 11, B.3)",
+            ControllerKind::Lqr => "`clip(u_ff - K z)`, z = (x1 - x1d, x2 - x1d'), K from the discrete Riccati equation of the exact ZOH discretisation at the communication step; Q = diag(100, 1), r = 0.01 (Bryson: 0.1 rad, 1 rad/s, 10 N), u_ff the linearised feedforward",
+            ControllerKind::Mpc => "linear MPC predicted at the communication step over 0.5 s, in the closed-loop form `v = -K z + c` with the LQR's K and the DARE solution as terminal weight, c blocked 1, 2, 4, ... steps, the bound a hard constraint; unconstrained its move is the LQR's. Clarabel when the bound binds",
+            ControllerKind::PrnnAbcDob => "the FMU with the disturbance estimate alone (`rls_mode = 4`): A + d-hat in the law",
+            ControllerKind::ExactQpDob => "`exact-qp` with A + d-hat",
+            ControllerKind::LqrDob => "`lqr` with the disturbance feedforward -d-hat / b",
+            ControllerKind::MpcDob => "offset-free `mpc`: the prediction carries d-hat (the feedforward -d-hat / b)",
+            ControllerKind::PrnnAbc => "the FMU's default (`rls_mode = 3`): d-hat and theta2, theta3 adapted (beyond the paper)",
+            ControllerKind::PrnnAbcRobust => "the FMU, robust RLS (`rls_mode = 2`: theta1 fixed, box projection, bounded covariance), no d-hat",
+            ControllerKind::PrnnAbcPaperRls => "the FMU, the paper's RLS (`rls_mode = 1`, eq. 36-40 as corrected by ERRATA 14-16), no d-hat",
+        };
+        let cost = d
+            .costs
+            .iter()
+            .find(|c| c.controller == kind.name())
+            .map(|c| format!("{:.0}", c.ns_per_period))
+            .unwrap_or_else(|| "-".into());
+        let _ = writeln!(
+            w,
+            "| {} | `{}` | {law} | {cost} |",
+            kind.knowledge().title(),
+            kind.name()
+        );
     }
     let _ = writeln!(
         w,
-        "\nAll controllers use the model the scenario gives the controller (`[controller]` keys), the same gains c1 = c2 = 5 1/s, T = 1, R = 0.01 unless the scenario says otherwise, and regulate the pole only; the cart is free, as in the paper (ERRATA B.9). `time_outside_bound` is the time the raw command (before any clipping: `u_prnn` of eq. 32, `-P/Q`, `-E/B`, `u_ff - K z`, the MPC's first move) lay outside the bound by more than 1 uN; the applied force is always inside. `fell` means |x1| reached pi/2; a fallen run stops there. Settling is the 2 % band of the initial error; `balanced` means |x1 - x1d| <= 0.02 rad from `balance_time` on.\n"
+        "\nAll controllers use the model the scenario gives the controller (`[controller]` keys) and the same gains c1 = c2 = 5 1/s, T = 1, R = 0.01 unless the scenario says otherwise, and regulate the pole only; the cart is free, as in the paper (ERRATA B.9). With r = 0.01 the LQR has about twice the bandwidth of backstepping with c1 = c2 = 5, so the default tunings are not comparable in effort: see the tuning section. `time_outside_bound` is the time the raw command (before any clipping) lay outside the bound by more than 1 uN; the applied force is always inside. `fell` means |x1| reached pi/2; a fallen run stops there. Settling is the 2 % band of the initial error; `balanced` means |x1 - x1d| <= 0.02 rad from `balance_time` on, within 5 s.\n"
     );
 
     let _ = writeln!(w, "## Headline\n");
-    let _ = writeln!(w, "{}", headline(rows, maps, robust));
+    let _ = writeln!(w, "{headline_md}");
 
-    // Scenarios.
+    // Tuning.
+    let _ = writeln!(w, "## Settling time against effort\n");
+    let _ = writeln!(
+        w,
+        "`regulation-0.2` (0.2 rad, 10 N, analytic plant) for each controller over its gain: c1 = c2 from 1.5 to 30 1/s for the backstepping family, the LQR's and MPC's force weight r from 1e-4 to 10 1/N^2 (the angle and rate weights fixed). Each controller is then tuned to the settling time of `prnn-abc` at its defaults within 2 % by bisection. Data in `tuning.json`.\n\n![settling time against effort](tuning-pareto.png)\n"
+    );
+    let _ = writeln!(
+        w,
+        "| controller | gain | settling / s | integral u^2 / N^2 s |\n|---|---|---|---|"
+    );
+    for kind in TUNED {
+        match d.matched(kind.name()) {
+            Some(m) => {
+                let _ = writeln!(
+                    w,
+                    "| `{}` | {} = {} | {} | {} |",
+                    m.controller,
+                    m.gain_name,
+                    f(m.gain),
+                    f(m.settling_time),
+                    f(m.integral_u2)
+                );
+            }
+            None => {
+                let _ = writeln!(
+                    w,
+                    "| `{}` | not reached in the searched range | - | - |",
+                    kind.name()
+                );
+            }
+        }
+    }
+    let _ = writeln!(w);
+
+    // Scenarios, without repeating a table.
     let _ = writeln!(
         w,
         "## Every shipped scenario, every controller, both plants\n"
     );
     let _ = writeln!(w, "Full rows in `results.json`.\n");
-    let mut names: Vec<&str> = rows.iter().map(|r| r.scenario.as_str()).collect();
+    let mut names: Vec<&str> = d.rows.iter().map(|r| r.scenario.as_str()).collect();
     names.dedup();
+    let mut shown: Vec<(&str, Vec<String>)> = Vec::new();
     for name in names {
+        let lines: Vec<String> = d
+            .rows
+            .iter()
+            .filter(|r| r.scenario == name)
+            .map(|r| {
+                format!(
+                    "| `{}` | {} | {} | {} | {} | {} | {} | {} | {} |",
+                    r.controller,
+                    r.plant,
+                    if r.fell { "**yes**" } else { "no" },
+                    f(r.settling_time),
+                    f(r.overshoot_percent),
+                    f(r.max_abs_u),
+                    f(r.time_outside_bound),
+                    f(r.rms_error_after_5s),
+                    f(r.integral_u2)
+                )
+            })
+            .collect();
         let _ = writeln!(w, "### {name}\n");
+        if let Some((same, _)) = shown.iter().find(|(_, l)| *l == lines) {
+            let _ = writeln!(
+                w,
+                "Every row equals `{same}`'s: the two scenarios differ only in `rls_mode`, which every controller here sets itself.\n"
+            );
+            continue;
+        }
         let _ = writeln!(
             w,
             "| controller | plant | fell | settling / s | overshoot / % | max abs u / N | raw outside bound / s | RMS error after 5 s / rad | integral u^2 / N^2 s |\n|---|---|---|---|---|---|---|---|---|"
         );
-        for r in rows.iter().filter(|r| r.scenario == name) {
-            let _ = writeln!(
-                w,
-                "| `{}` | {} | {} | {} | {} | {} | {} | {} | {} |",
-                r.controller,
-                r.plant,
-                if r.fell { "**yes**" } else { "no" },
-                f(r.settling_time),
-                f(r.overshoot_percent),
-                f(r.max_abs_u),
-                f(r.time_outside_bound),
-                f(r.rms_error_after_5s),
-                f(r.integral_u2)
-            );
+        for l in &lines {
+            let _ = writeln!(w, "{l}");
         }
         if let Some((_, file)) = trajectories.iter().find(|(n, _)| *n == name) {
             let _ = writeln!(w, "\n![every controller on {name}, analytic plant]({file})");
         }
         let _ = writeln!(w);
+        shown.push((name, lines));
     }
 
     // Regions of attraction.
-    let n = maps.first().map(|m| m.x1.len()).unwrap_or(0);
+    let n = d.maps.first().map(|m| m.x1.len()).unwrap_or(0);
+    let set = RecoverableSet::new(&prnn_abc::ModelParams::default(), 10.0, 0.0);
     let _ = writeln!(w, "## Regions of attraction at a 10 N bound\n");
     let _ = writeln!(
         w,
-        "Grid of {n} x {n} initial states, x1(0) from -1.2 to 1.2 rad and x2(0) from -4 to 4 rad/s, analytic plant, 6 s runs; a point counts if the pole is balanced (|x1| <= 0.02 rad for good) within 5 s. No controller can hold the pole at rest beyond atan(10 N / (g (mc + m))) = {:.3} rad at this bound (ERRATA 8). Data in `roa.json`.\n",
-        (10.0f64 / (9.8 * 1.1)).atan()
+        "Grid of {n} x {n} initial states, x1(0) from -1.2 to 1.2 rad and x2(0) from -4 to 4 rad/s, analytic plant, 6 s runs; a point counts if the pole is balanced within 5 s. No controller can bring the pole back from outside the recoverable set: the strip between the stable manifolds of the saturated equilibria at x1 = {:.3} and {:.3} rad (|x2| < {:.2} rad/s at x1 = 0; see `prnn_cosim::roa`), drawn on every map. Each controller's region is given as its share of that set's cells, for the exact model, a model error of -50 % and +50 % (m_c, m, l of the controller scaled together) and a constant disturbance of {ROA_DISTURBANCE} rad/s^2 (which moves the set). Data in `roa.json`.\n",
+        set.equilibria.0,
+        set.equilibria.1,
+        set.upper_at(0.0)
     );
     let _ = writeln!(
         w,
-        "| controller | model error | share of the grid balanced | figure |\n|---|---|---|---|"
+        "| controller | exact model | model error -50 % | model error +50 % | d = {ROA_DISTURBANCE} rad/s^2 | balanced outside the set (all four) |\n|---|---|---|---|---|---|"
     );
-    for m in maps {
-        let file = roa_file(m);
+    for kind in ControllerKind::ALL {
+        let c = kind.name();
+        let cell = |e: f64, dd: f64| {
+            d.map(c, e, dd)
+                .map(|m| format!("[{:.1} %]({})", 100.0 * m.share_of_recoverable, roa_file(m)))
+                .unwrap_or_else(|| "-".into())
+        };
+        let outside: usize = d
+            .maps
+            .iter()
+            .filter(|m| m.controller == c)
+            .map(|m| m.balanced_outside)
+            .sum();
         let _ = writeln!(
             w,
-            "| `{}` | {:+.0} % | {:.1} % | [{file}]({file}) |",
-            m.controller,
-            m.model_error * 100.0,
-            100.0 * m.fraction
+            "| `{c}` | {} | {} | {} | {} | {outside} |",
+            cell(0.0, 0.0),
+            cell(-0.5, 0.0),
+            cell(0.5, 0.0),
+            cell(0.0, ROA_DISTURBANCE)
         );
     }
     let _ = writeln!(w);
-    for m in maps.iter().filter(|m| m.model_error == 0.0) {
-        let _ = writeln!(
-            w,
-            "![region of attraction of {}]({})",
-            m.controller,
-            roa_file(m)
-        );
+    for c in ["prnn-abc", "lqr", "mpc-dob"] {
+        if let Some(m) = d.map(c, 0.0, ROA_DISTURBANCE) {
+            let _ = writeln!(
+                w,
+                "![region of attraction of {c} under a constant disturbance]({})",
+                roa_file(m)
+            );
+        }
     }
     let _ = writeln!(w);
 
@@ -563,7 +1419,7 @@ fn write_markdown(
     let _ = writeln!(w, "## The cost of the network's lag\n");
     let _ = writeln!(
         w,
-        "PRNN-ABC without adaptation against `exact-qp` (the same law with the network replaced by its equilibrium), regulation from 0.5 rad at 10 N (the bound is active for the first tenths of a second), analytic plant, 6 s. Over the network rate at h = 1 ms, then over the step size at a rate of 1000 1/s. Data in `lag.json`, figure `network-lag.png`.\n"
+        "PRNN-ABC without adaptation against `exact-qp` (the same law with the network replaced by its equilibrium), regulation from 0.5 rad at 10 N (the bound is active for the first tenths of a second), analytic plant, 6 s. Over the network rate at h = 1 ms, then over the step size at a rate of 1000 1/s. Data in `lag.json`, figure `network-lag.png` (log axes).\n"
     );
     let _ = writeln!(w, "![network lag](network-lag.png)\n");
     let lag_table = |w: &mut String, points: &[LagPoint], by_rate: bool| {
@@ -603,48 +1459,88 @@ fn write_markdown(
         }
         let _ = writeln!(w);
     };
-    lag_table(w, lag_rate, true);
-    lag_table(w, lag_step, false);
+    lag_table(w, d.lag_rate, true);
+    lag_table(w, d.lag_step, false);
 
     // Robustness.
-    let _ = writeln!(w, "## Robustness over a Monte-Carlo sample\n");
+    let _ = writeln!(w, "## Robustness over Monte-Carlo samples\n");
     let _ = writeln!(
         w,
-        "`{}`: {}. {} runs, {} control periods in {:.1} s. Rows in `robustness/runs.csv`; run it alone with `prnn-cosim sweep {} --out DIR`.\n",
+        "`{}` ({}) and two sensor variants of it. Every controller runs every draw, so the controllers are compared in pairs on the same draws: `prnn-abc` better / other better counts the draws on which each has the lower RMS error after 5 s (a fallen run counts as the worst; draws on which both fall are ties), with the two-sided p-value of the exact sign test. Shares carry 95 % Wilson intervals, means 95 % percentile-bootstrap intervals (2,000 resamples). Rows in `robustness/<sample>/runs.csv`, statistics in `robustness.json`.\n",
         options.robustness.display(),
-        robust.description,
-        robust.runs,
-        robust.periods,
-        robust.wall_time_s,
-        options.robustness.display()
+        d.samples.first().map(|s| s.description.as_str()).unwrap_or("")
     );
-    let _ = writeln!(
-        w,
-        "| controller | runs | fell | balanced within 5 s (0.02 rad band) | mean RMS error after 5 s / rad (runs that did not fall) | worst RMS error after 5 s / rad | longest raw command outside the bound / s |\n|---|---|---|---|---|---|---|"
-    );
-    for kind in ControllerKind::ALL {
-        if let Some(c) = robust.controllers.get(kind.name()) {
+    for sample in d.samples {
+        let _ = writeln!(
+            w,
+            "### {}: {}\n\n{} draws, {:.0} s.\n",
+            sample.name, sample.variant, sample.draws, sample.wall_time_s
+        );
+        let _ = writeln!(
+            w,
+            "| group | controller | fell | balanced [95 % CI] | mean RMS error after 5 s / rad [95 % CI] | `prnn-abc` better / other better (p) | longest raw command outside the bound / s |\n|---|---|---|---|---|---|---|"
+        );
+        for c in &sample.controllers {
             let _ = writeln!(
                 w,
-                "| `{}` | {} | {} | {:.1} % | {} | {} | {} |",
-                kind.name(),
-                c.runs,
+                "| {} | `{}` | {} | {:.1} % [{:.1}, {:.1}] | {} [{}, {}] | {} | {} |",
+                c.group,
+                c.controller,
                 c.fell,
-                100.0 * c.success_rate,
-                f(c.mean_rms_error_after_5s),
-                f(c.max_rms_error_after_5s),
+                100.0 * c.balanced_share,
+                100.0 * c.balanced_ci[0],
+                100.0 * c.balanced_ci[1],
+                f(c.mean_rms),
+                f(c.mean_rms_ci[0]),
+                f(c.mean_rms_ci[1]),
+                c.versus_prnn_abc
+                    .map(|p| format!(
+                        "{} / {} (p = {})",
+                        p.prnn_abc_better,
+                        p.other_better,
+                        f(p.p_value)
+                    ))
+                    .unwrap_or_else(|| "-".into()),
                 f(c.max_time_outside_bound)
             );
         }
+        let _ = writeln!(w);
+    }
+
+    // Sensitivity.
+    let _ = writeln!(
+        w,
+        "## The network rate of `prnn-abc` under model error, noise and delay\n"
+    );
+    let _ = writeln!(
+        w,
+        "`prnn-abc` over the network rate lambda on the first draws of each robustness sample. Data in `sensitivity.json`.\n"
+    );
+    let _ = writeln!(
+        w,
+        "| sample | lambda / (1/s) | runs | balanced | mean RMS error after 5 s / rad [95 % CI] |\n|---|---|---|---|---|"
+    );
+    for p in d.sensitivity {
+        let _ = writeln!(
+            w,
+            "| {} | {} | {} | {:.1} % | {} [{}, {}] |",
+            p.variant,
+            f(p.prnn_rate),
+            p.runs,
+            100.0 * p.balanced_share,
+            f(p.mean_rms),
+            f(p.mean_rms_ci[0]),
+            f(p.mean_rms_ci[1])
+        );
     }
     let _ = writeln!(w);
 
-    claims(w, bounds, rows, maps, lag_rate, lag_step, robust);
+    claims(w, d, cites);
 
     let _ = writeln!(w, "## Reproducing\n");
     let _ = writeln!(
         w,
-        "`cargo xtask fmu` then `prnn-cosim report` (or `cargo xtask report`). Sections and their wall time in this run:\n"
+        "`cargo xtask fmu` then `prnn-cosim report` (or `cargo xtask report`); `--quick` for the test command's version. Sections and their wall time in this run:\n"
     );
     for (name, t) in timings {
         let _ = writeln!(w, "- {name}: {t:.1} s");
@@ -652,321 +1548,401 @@ fn write_markdown(
     s
 }
 
-fn get(rows: &[ResultRow], s: &str, c: &str, p: &str) -> ResultRow {
-    find(rows, s, c, p).cloned().unwrap_or(ResultRow {
-        scenario: s.into(),
-        controller: c.into(),
-        plant: p.into(),
-        fell: true,
-        settling_time: f64::NAN,
-        overshoot_percent: f64::NAN,
-        max_abs_u: f64::NAN,
-        time_outside_bound: f64::NAN,
-        rms_error_after_5s: f64::NAN,
-        integral_u2: f64::NAN,
-        max_abs_x1: f64::NAN,
-        balance_time: f64::NAN,
-    })
-}
-
 /// The paper's claims against the numbers.
-#[allow(clippy::too_many_arguments)]
-fn claims(
-    w: &mut String,
-    bounds: &std::collections::BTreeMap<String, f64>,
-    rows: &[ResultRow],
-    maps: &[RoaMap],
-    lag_rate: &[LagPoint],
-    lag_step: &[LagPoint],
-    robust: &sweep::Summary,
-) {
+fn claims(w: &mut String, d: &Data, cites: &mut Cites) {
     let _ = writeln!(w, "## The paper's claims against the numbers\n");
-    let roa = |c: &str, e: f64| {
-        maps.iter()
-            .find(|m| m.controller == c && m.model_error == e)
-            .map(|m| m.fraction)
-            .unwrap_or(f64::NAN)
+    let res = "results.json";
+    let roa = "roa.json";
+    let rob = "robustness.json";
+    let share = |cites: &mut Cites, c: &str, e: f64, dd: f64| {
+        let v = d.map(c, e, dd).map_or(f64::NAN, |m| m.share_of_recoverable);
+        cites.pct(v, 1, roa, roa_path(c, e, dd, "share_of_recoverable"))
     };
 
     // Asymptotic stability.
-    let reg_ok = rows
+    let reg_ok = d
+        .rows
         .iter()
-        .filter(|r| r.controller == "prnn-abc" && REGULATION.contains(&r.scenario.as_str()))
+        .filter(|r| r.controller == "prnn-abc" && r.scenario.starts_with("regulation-"))
         .filter(|r| !r.fell && r.balance_time <= 5.0)
         .count();
-    let step = get(rows, "step-disturbance", "prnn-abc-no-rls", "analytic");
-    let step_lqr = get(rows, "step-disturbance", "lqr", "analytic");
-    let near = get(rows, "near-horizontal", "prnn-abc", "analytic");
-    let (kappa, kappa_min) = {
-        let d = prnn_abc::ControllerParams::default();
-        let lin = crate::linear::PoleLinearisation::of(&d.model);
-        let tb2 = d.t * lin.b * lin.b;
-        (tb2 / (tb2 + d.r), lin.a / (lin.a + 1.0 + d.c1 * d.c2))
-    };
-    let _ = writeln!(w, "**Asymptotic stability (Theorem 2).** PRNN-ABC balances {reg_ok} of the 6 regulation runs (3 scenarios x 2 plants) and recovers from 1.4 rad at 300 N ({} on the analytic plant, settling {} s). The stability is local: at 10 N it balances {:.0} % of the grid of initial states, against {:.0} % for `exact-qp`, {:.0} % for `saturated-backstepping`, {:.0} % for `lqr` and {:.0} % for `mpc`; global stability under a bound is impossible (ERRATA 8). With the step disturbance of 2 rad/s^2 and no adaptation the error does not go to zero: RMS {} rad after 5 s (`lqr`: {} rad), because d drops out of eq. 12-18 (ERRATA 2: only ultimate boundedness holds for d != 0). The proof also assumes R = 0 while Theorem 2(b) asks for R > 0 (ERRATA 11); the runs use R = 0.01, for which the linearised condition of ERRATA 11, kappa = T B^2/(T B^2 + R) > a/(a + 1 + c1 c2), reads {:.4} > {:.4} at the default model ({}).\n",
-        if near.fell { "it falls" } else { "balanced" },
-        f(near.settling_time),
-        100.0 * roa("prnn-abc", 0.0),
-        100.0 * roa("exact-qp", 0.0),
-        100.0 * roa("saturated-backstepping", 0.0),
-        100.0 * roa("lqr", 0.0),
-        100.0 * roa("mpc", 0.0),
-        f(step.rms_error_after_5s),
-        f(step_lqr.rms_error_after_5s),
-        kappa,
-        kappa_min,
-        if kappa > kappa_min { "holds" } else { "violated" },
+    let reg_all = d
+        .rows
+        .iter()
+        .filter(|r| r.controller == "prnn-abc" && r.scenario.starts_with("regulation-"))
+        .count();
+    let ours = share(cites, "prnn-abc", 0.0, 0.0);
+    let lqr = share(cites, "lqr", 0.0, 0.0);
+    let mpc = share(cites, "mpc", 0.0, 0.0);
+    let step = d.result("step-disturbance", "prnn-abc-no-rls", "analytic");
+    let step_text = step.map(|r| {
+        cites.num(
+            r.rms_error_after_5s,
+            res,
+            result_path(
+                "step-disturbance",
+                "prnn-abc-no-rls",
+                "analytic",
+                "rms_error_after_5s",
+            ),
+        )
+    });
+    let _ = writeln!(
+        w,
+        "**Asymptotic stability (Theorem 2).** PRNN-ABC balances {reg_ok} of the {reg_all} regulation runs (both plants). The stability is local: at 10 N it balances {ours} % of the recoverable set's cells, `lqr` {lqr} %, `mpc` {mpc} %; global stability under a bound is impossible (ERRATA 8), and every controller's region is bounded by the same physics. With the step disturbance and no estimate the error does not go to zero (RMS {} rad after 5 s), because d drops out of eq. 12-18 (ERRATA 2: only ultimate boundedness holds for d != 0); every controller with the disturbance estimate removes most of it (the scenario tables).\n",
+        step_text.unwrap_or_else(|| "-".into())
     );
 
     // Optimal control effort.
-    let mut effort = String::new();
-    for s in REGULATION {
-        let vals: Vec<String> = [
-            "prnn-abc",
-            "exact-qp",
-            "saturated-backstepping",
-            "lqr",
-            "mpc",
-        ]
-        .iter()
-        .map(|c| format!("`{c}` {}", f(get(rows, s, c, "analytic").integral_u2)))
-        .collect();
-        let _ = write!(effort, "{s}: {}; ", vals.join(", "));
-    }
-    let (mut less, mut faster) = (0, 0);
-    for sc in REGULATION {
-        let (p, m) = (
-            get(rows, sc, "prnn-abc", "analytic"),
-            get(rows, sc, "mpc", "analytic"),
-        );
-        less += usize::from(p.integral_u2 < m.integral_u2);
-        faster += usize::from(p.settling_time < m.settling_time);
-    }
-    let (p05, m05) = (
-        get(rows, "regulation-0.5", "prnn-abc", "analytic"),
-        get(rows, "regulation-0.5", "mpc", "analytic"),
+    let _ = writeln!(
+        w,
+        "**Optimal control effort.** The QP is instantaneous: it minimises a weighted sum of the force and the backstepping residual at each instant, not a cost over the trajectory, and its solution is the saturated backstepping force scaled by T B^2/(T B^2 + R) (ERRATA B.3). Effort only compares at equal speed: see the headline's matched-settling comparison and the Pareto figure.\n"
     );
-    let _ = writeln!(w, "**Optimal control effort.** The QP is instantaneous: it minimises a weighted sum of the force and the backstepping residual at each instant, not a cost over the trajectory, and its solution is the saturated backstepping force scaled by T B^2/(T B^2 + R) (ERRATA B.3). Integral of u^2 on the analytic plant (N^2 s): {effort}On regulation-0.5 PRNN-ABC settles in {} s with {} N^2 s, the MPC, which does optimise over a horizon, in {} s with {} N^2 s. Over the 3 regulation scenarios PRNN-ABC spends less effort than the MPC on {less} and settles faster on {faster}: less effort is bought with slower settling, a trade-off the weights set, not an optimum the paper's QP reaches over the trajectory.\n",
-        f(p05.settling_time), f(p05.integral_u2), f(m05.settling_time), f(m05.integral_u2));
 
-    // Constraint satisfaction.
-    let raw_prnn = rows
-        .iter()
-        .filter(|r| r.controller.starts_with("prnn-abc"))
-        .map(|r| r.time_outside_bound)
-        .fold(0.0, f64::max);
-    let raw_mpc = rows
-        .iter()
-        .filter(|r| r.controller == "mpc")
-        .map(|r| r.time_outside_bound)
-        .fold(0.0, f64::max);
-    let robust_max = |prefix: &str, exact: bool| {
-        robust
-            .controllers
-            .iter()
-            .filter(|(k, _)| {
-                if exact {
-                    k.as_str() == prefix
-                } else {
-                    k.starts_with(prefix)
-                }
-            })
-            .map(|(_, c)| c.max_time_outside_bound)
-            .fold(0.0, f64::max)
-    };
-    let (raw_prnn_robust, raw_mpc_robust) =
-        (robust_max("prnn-abc", false), robust_max("mpc", true));
-    let applied_ok = rows
-        .iter()
-        .all(|r| bounds.get(&r.scenario).is_some_and(|&b| r.max_abs_u <= b));
-    let _ = writeln!(w, "**Constraint satisfaction.** The applied force stays within the bound in every shipped scenario's run of every controller ({}), but for PRNN-ABC only because the FMU projects the network's output (ERRATA B.2): the raw output u_prnn of eq. 32 lies outside the bound for up to {} s of a shipped scenario's run and up to {} s of a run of the robustness sample (with the warm start phi(0) = phi*(x0) of ERRATA B.1; with phi(0) = 0 the very first output violates any active bound). The MPC holds the bound as a hard constraint of its QP: its raw command is never outside (longest, scenarios and robustness sample: {} s). The clipped baselines' raw commands (-P/Q, -E/B, u_ff - K z) lie outside whenever the bound is active, by construction.\n",
-        if applied_ok { "max |u| never exceeds the scenario's bound" } else { "**not so: some max |u| exceeds the scenario's bound, see the tables**" },
-        f(raw_prnn), f(raw_prnn_robust), f(raw_mpc.max(raw_mpc_robust)));
+    // Constraint satisfaction: in the headline.
+    let _ = writeln!(
+        w,
+        "**Constraint satisfaction.** See the headline: the applied force is always within the bound, the network's raw output is not; the MPC holds the bound as a constraint of its QP.\n"
+    );
 
     // Fast convergence.
-    let exact = lag_rate
+    let exact = d
+        .lag_rate
         .iter()
         .find(|p| p.controller == "exact-qp")
-        .map(|p| p.outcome)
-        .unwrap_or_else(|| lag_rate[0].outcome);
-    let mut by_rate: Vec<&LagPoint> = lag_rate
+        .map(|p| p.outcome);
+    let mut by_rate: Vec<&LagPoint> = d
+        .lag_rate
         .iter()
         .filter(|p| p.controller == "prnn-abc-no-rls")
         .collect();
     by_rate.sort_by(|a, b| a.prnn_rate.total_cmp(&b.prnn_rate));
-    // The lowest rate from which on every higher rate matches too.
-    let matches = |p: &LagPoint| {
-        !p.outcome.fell
-            && (p.outcome.settling_time - exact.settling_time).abs()
-                <= 0.01 * exact.settling_time + 1e-3
-            && (p.outcome.integral_u2 - exact.integral_u2).abs() <= 0.01 * exact.integral_u2
-    };
-    let within = by_rate
-        .iter()
-        .enumerate()
-        .find(|(i, _)| by_rate[*i..].iter().all(|p| matches(p)))
-        .map(|(_, p)| p.prnn_rate);
-    let better = by_rate
-        .iter()
-        .filter(|p| !p.outcome.fell && p.outcome.settling_time < 0.99 * exact.settling_time)
-        .count();
-    let slowest = by_rate.first().map(|p| (p.prnn_rate, p.outcome));
-    let coarse = lag_step
-        .iter()
-        .filter(|p| p.controller == "prnn-abc-no-rls")
-        .max_by(|a, b| a.step_size.total_cmp(&b.step_size))
-        .map(|p| (p.step_size, p.outcome));
-    let _ = writeln!(w, "**Fast convergence of the network.** The network's rate is lambda = 1/vartheta (ERRATA 6, 9: the paper's vartheta is a time constant), and on an active bound it converges at lambda/Q only (ERRATA 8, 22). At h = 1 ms PRNN-ABC matches `exact-qp` to 1 % in settling time and integral of u^2 from a rate of {} 1/s on; at {} 1/s it settles in {} s ({}) against {} s. Over the step size at 1000 1/s, at {} ms it settles in {} s{}. It settles more than 1 % faster than `exact-qp` at {better} of the {} rates: the network is a first-order lag on the way to the exact clip (ERRATA B.3), so at best it reproduces `exact-qp`.\n",
-        within.map(f).unwrap_or_else(|| "none of the rates tried".into()),
-        slowest.map(|s| f(s.0)).unwrap_or_default(),
-        slowest.map(|s| f(s.1.settling_time)).unwrap_or_default(),
-        slowest.map(|s| if s.1.fell { "it falls" } else { "balanced" }).unwrap_or_default(),
-        f(exact.settling_time),
-        coarse.map(|c| f(c.0 * 1e3)).unwrap_or_default(),
-        coarse.map(|c| f(c.1.settling_time)).unwrap_or_default(),
-        coarse.map(|c| if c.1.fell { " (it falls)" } else { "" }).unwrap_or_default(),
-        by_rate.len(),
-    );
+    if let Some(exact) = exact {
+        let matches = |p: &LagPoint| {
+            !p.outcome.fell
+                && (p.outcome.settling_time - exact.settling_time).abs()
+                    <= 0.01 * exact.settling_time + 1e-3
+                && (p.outcome.integral_u2 - exact.integral_u2).abs() <= 0.01 * exact.integral_u2
+        };
+        let within = by_rate
+            .iter()
+            .enumerate()
+            .find(|(i, _)| by_rate[*i..].iter().all(|p| matches(p)))
+            .map(|(_, p)| p.prnn_rate);
+        let within_text = within
+            .map(|r| {
+                cites.num(
+                    r,
+                    "lag.json",
+                    format!("over_prnn_rate/controller=prnn-abc-no-rls/prnn_rate={r:?}/prnn_rate"),
+                )
+            })
+            .unwrap_or_else(|| "none of the rates tried".into());
+        let _ = writeln!(
+            w,
+            "**Fast convergence of the network.** The network's rate is lambda = 1/vartheta (ERRATA 6, 9), and on an active bound it converges at lambda/Q only (ERRATA 8, 22). At h = 1 ms PRNN-ABC matches `exact-qp` to 1 % in settling time and integral of u^2 from a rate of {within_text} 1/s on. The network is a first-order lag on the way to the exact clip (ERRATA B.3), so at best it reproduces `exact-qp`.\n"
+        );
+    }
 
     // Adaptation.
-    let ad = |c: &str| get(rows, "adaptation", c, "analytic");
-    let rb = |c: &str| {
-        robust
-            .controllers
-            .get(c)
-            .map(|s| (s.success_rate, s.mean_rms_error_after_5s))
-            .unwrap_or((f64::NAN, f64::NAN))
-    };
-    let _ = writeln!(w, "**Adaptation.** On the adaptation scenario (model 1.5 times the plant, d = 0.1 sin 2t, tracking) the RMS error after 5 s is {} rad with the disturbance RLS (the FMU's default, beyond the paper), {} rad with the robust RLS, {} rad with the paper's RLS{}, {} rad without adaptation, {} rad for `exact-qp`, {} rad for `lqr` and {} rad for `mpc`. Over the robustness sample (+-50 % model error with disturbances) the share balanced within 5 s and the mean RMS error are: disturbance RLS {:.0} % / {} rad, robust RLS {:.0} % / {} rad, paper's RLS {:.0} % / {} rad, no adaptation {:.0} % / {} rad, `lqr` {:.0} % / {} rad, `mpc` {:.0} % / {} rad. The region of attraction under a model error of -50 % / +50 %: disturbance RLS {:.0} % / {:.0} %, robust RLS {:.0} % / {:.0} %, paper's RLS {:.0} % / {:.0} %, no adaptation {:.0} % / {:.0} % of the grid. The paper's estimator is structurally near-degenerate and drifts to non-physical estimates under a disturbance (ERRATA B.7, 14-16).\n",
-        f(ad("prnn-abc").rms_error_after_5s),
-        f(ad("prnn-abc-robust").rms_error_after_5s),
-        f(ad("prnn-abc-paper-rls").rms_error_after_5s),
-        if ad("prnn-abc-paper-rls").fell { " (the pole falls)" } else { "" },
-        f(ad("prnn-abc-no-rls").rms_error_after_5s),
-        f(ad("exact-qp").rms_error_after_5s),
-        f(ad("lqr").rms_error_after_5s),
-        f(ad("mpc").rms_error_after_5s),
-        100.0 * rb("prnn-abc").0, f(rb("prnn-abc").1),
-        100.0 * rb("prnn-abc-robust").0, f(rb("prnn-abc-robust").1),
-        100.0 * rb("prnn-abc-paper-rls").0, f(rb("prnn-abc-paper-rls").1),
-        100.0 * rb("prnn-abc-no-rls").0, f(rb("prnn-abc-no-rls").1),
-        100.0 * rb("lqr").0, f(rb("lqr").1),
-        100.0 * rb("mpc").0, f(rb("mpc").1),
-        100.0 * roa("prnn-abc", -0.5), 100.0 * roa("prnn-abc", 0.5),
-        100.0 * roa("prnn-abc-robust", -0.5), 100.0 * roa("prnn-abc-robust", 0.5),
-        100.0 * roa("prnn-abc-paper-rls", -0.5), 100.0 * roa("prnn-abc-paper-rls", 0.5),
-        100.0 * roa("prnn-abc-no-rls", -0.5), 100.0 * roa("prnn-abc-no-rls", 0.5),
-    );
+    if let (Some(ours), Some(robust), Some(paper)) = (
+        d.stats("nominal", "prnn-abc"),
+        d.stats("nominal", "prnn-abc-robust"),
+        d.stats("nominal", "prnn-abc-paper-rls"),
+    ) {
+        let a = cites.pct(
+            ours.balanced_share,
+            1,
+            rob,
+            stats_path("nominal", "prnn-abc", "balanced_share"),
+        );
+        let b = cites.pct(
+            robust.balanced_share,
+            1,
+            rob,
+            stats_path("nominal", "prnn-abc-robust", "balanced_share"),
+        );
+        let c = cites.pct(
+            paper.balanced_share,
+            1,
+            rob,
+            stats_path("nominal", "prnn-abc-paper-rls", "balanced_share"),
+        );
+        let _ = writeln!(
+            w,
+            "**Adaptation.** Over the robustness sample the share balanced within 5 s is {a} % with the disturbance RLS (the FMU's default, beyond the paper), {b} % with the robust RLS and {c} % with the paper's RLS, which is structurally near-degenerate and drifts to non-physical estimates under a disturbance (ERRATA B.7, 14-16). The parameter estimates themselves are not validated here.\n"
+        );
+    }
 }
 
-const COLORS: [RGBColor; 8] = [
-    RGBColor(31, 119, 180),
-    RGBColor(23, 190, 207),
-    RGBColor(255, 127, 14),
-    RGBColor(140, 86, 75),
-    RGBColor(44, 160, 44),
-    RGBColor(214, 39, 40),
-    RGBColor(148, 103, 189),
-    RGBColor(0, 0, 0),
-];
+fn roa_file(m: &RoaMap) -> String {
+    let mut name = format!("region-of-attraction-{}", m.controller);
+    if m.model_error != 0.0 {
+        let _ = write!(name, "-model-error-{:+.0}", m.model_error * 100.0);
+    }
+    if m.disturbance != 0.0 {
+        let _ = write!(name, "-disturbance-{}", m.disturbance);
+    }
+    name + ".png"
+}
 
-fn plot_traces(path: &Path, title: &str, traces: &[(ControllerKind, Vec<[f64; 4]>)]) -> Result<()> {
-    let root = BitMapBackend::new(path, (1100, 800)).into_drawing_area();
+/// A distinct style per controller: colour, dash pattern and marker, so that coinciding curves
+/// stay distinguishable (with the difference panel of [`plot_traces`]).
+fn style_of(kind: ControllerKind) -> (RGBColor, Option<(u32, u32)>, usize) {
+    let i = ControllerKind::ALL
+        .iter()
+        .position(|&k| k == kind)
+        .unwrap_or(0);
+    const COLORS: [RGBColor; 12] = [
+        RGBColor(31, 119, 180),
+        RGBColor(255, 127, 14),
+        RGBColor(44, 160, 44),
+        RGBColor(214, 39, 40),
+        RGBColor(148, 103, 189),
+        RGBColor(140, 86, 75),
+        RGBColor(227, 119, 194),
+        RGBColor(127, 127, 127),
+        RGBColor(188, 189, 34),
+        RGBColor(0, 0, 0),
+        RGBColor(23, 190, 207),
+        RGBColor(174, 199, 232),
+    ];
+    let dash = match kind.knowledge() {
+        Knowledge::FixedModel => None,
+        Knowledge::DisturbanceEstimate => Some((8, 4)),
+        Knowledge::ParameterAdaptation => Some((2, 3)),
+    };
+    (COLORS[i % COLORS.len()], dash, i)
+}
+
+type Chart<'a> = ChartContext<
+    'a,
+    BitMapBackend<'a>,
+    Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+>;
+
+/// Draws one controller's curve in its style, with a marker every `every` points, labelled.
+fn draw_curve(
+    chart: &mut Chart,
+    kind: ControllerKind,
+    points: Vec<(f64, f64)>,
+    every: usize,
+) -> Result<()> {
+    let (color, dash, marker) = style_of(kind);
+    let style = color.stroke_width(2);
+    let series = match dash {
+        None => chart.draw_series(LineSeries::new(points.clone(), style))?,
+        Some((on, off)) => {
+            chart.draw_series(DashedLineSeries::new(points.clone(), on, off, style))?
+        }
+    };
+    series
+        .label(kind.name())
+        .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], style));
+    let offset = marker * every.max(1) / ControllerKind::ALL.len();
+    let marks: Vec<(f64, f64)> = points
+        .iter()
+        .skip(offset)
+        .step_by(every.max(1))
+        .copied()
+        .collect();
+    match marker % 3 {
+        0 => chart.draw_series(marks.into_iter().map(|p| Circle::new(p, 3, color.filled())))?,
+        1 => chart.draw_series(
+            marks
+                .into_iter()
+                .map(|p| TriangleMarker::new(p, 4, color.filled())),
+        )?,
+        _ => chart.draw_series(
+            marks
+                .into_iter()
+                .map(|p| Cross::new(p, 4, color.stroke_width(1))),
+        )?,
+    };
+    Ok(())
+}
+
+fn range_of(points: impl Iterator<Item = f64>) -> (f64, f64) {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for v in points.filter(|v| v.is_finite()) {
+        lo = lo.min(v);
+        hi = hi.max(v);
+    }
+    if !lo.is_finite() || hi - lo < 1e-12 {
+        (lo.min(0.0) - 1.0, hi.max(0.0) + 1.0)
+    } else {
+        let pad = 0.05 * (hi - lo);
+        (lo - pad, hi + pad)
+    }
+}
+
+fn plot_traces(
+    path: &Path,
+    title: &str,
+    traces: &[(ControllerKind, Vec<[f64; 4]>)],
+    bounds: (f64, f64),
+) -> Result<()> {
+    let root = BitMapBackend::new(path, (1200, 1150)).into_drawing_area();
     root.fill(&WHITE)?;
     let (header, body) = root.split_vertically(40);
     header.titled(
-        &format!("{title}: every controller, analytic plant"),
-        ("sans-serif", 22),
+        &format!("{title}: every controller, analytic plant (solid: fixed model, dashed: + disturbance estimate, dotted: adapted parameters)"),
+        ("sans-serif", 17),
     )?;
-    let panels = body.split_evenly((2, 1));
+    let panels = body.split_evenly((3, 1));
     let t_end = traces
         .iter()
         .filter_map(|(_, t)| t.last().map(|p| p[0]))
         .fold(0.0, f64::max)
         .max(1e-3);
-    for (pi, (caption, col)) in [("pole angle x1 / rad", 1usize), ("force u / N", 3)]
-        .into_iter()
-        .enumerate()
+    let every = traces.iter().map(|(_, t)| t.len()).max().unwrap_or(1) / 12;
+    let reference = traces.iter().find(|(k, _)| *k == ControllerKind::PrnnAbc);
+    for (pi, caption) in [
+        "pole angle x1 / rad",
+        "force u / N",
+        "x1 - x1 of prnn-abc / rad (the curves that coincide above)",
+    ]
+    .into_iter()
+    .enumerate()
     {
-        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-        for (_, t) in traces {
-            for p in t {
-                if p[col].is_finite() {
-                    lo = lo.min(p[col]);
-                    hi = hi.max(p[col]);
-                }
+        let value = |trace: &[[f64; 4]], i: usize| -> f64 {
+            match pi {
+                0 => trace[i][1],
+                1 => trace[i][3],
+                _ => reference
+                    .and_then(|(_, r)| r.get(i))
+                    .map_or(f64::NAN, |r| trace[i][1] - r[1]),
             }
-        }
-        if !lo.is_finite() || hi - lo < 1e-9 {
-            (lo, hi) = (-1.0, 1.0);
-        }
-        let pad = 0.05 * (hi - lo);
+        };
+        let (lo, hi) = range_of(
+            traces
+                .iter()
+                .flat_map(|(_, t)| (0..t.len()).map(move |i| value(t, i)))
+                .chain(if pi == 1 {
+                    vec![bounds.0, bounds.1]
+                } else {
+                    vec![]
+                }),
+        );
         let mut chart = ChartBuilder::on(&panels[pi])
             .margin(10)
             .x_label_area_size(30)
-            .y_label_area_size(60)
-            .caption(caption, ("sans-serif", 18))
-            .build_cartesian_2d(0.0..t_end, (lo - pad)..(hi + pad))?;
+            .y_label_area_size(70)
+            .caption(caption, ("sans-serif", 16))
+            .build_cartesian_2d(0.0..t_end, lo..hi)?;
         chart.configure_mesh().x_desc("t / s").draw()?;
-        for (i, (kind, t)) in traces.iter().enumerate() {
-            let style = COLORS[i % COLORS.len()].stroke_width(2);
+        for (kind, t) in traces {
+            let points: Vec<(f64, f64)> = (0..t.len()).map(|i| (t[i][0], value(t, i))).collect();
+            draw_curve(&mut chart, *kind, points, every)?;
+        }
+        if pi == 0 {
             chart
-                .draw_series(LineSeries::new(t.iter().map(|p| (p[0], p[col])), style))?
-                .label(kind.name())
-                .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], style));
+                .draw_series(LineSeries::new(
+                    traces[0].1.iter().map(|p| (p[0], p[2])),
+                    BLACK.mix(0.5).stroke_width(1),
+                ))?
+                .label("reference x1d")
+                .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], BLACK.mix(0.5)));
         }
-        if col == 1 {
-            chart.draw_series(LineSeries::new(
-                traces[0].1.iter().map(|p| (p[0], p[2])),
-                BLACK.mix(0.4).stroke_width(1),
-            ))?;
+        if pi == 1 {
+            for (b, label) in [(bounds.1, "bound u_max"), (bounds.0, "bound u_min")] {
+                chart
+                    .draw_series(DashedLineSeries::new(
+                        [(0.0, b), (t_end, b)],
+                        6,
+                        6,
+                        RED.stroke_width(1),
+                    ))?
+                    .label(label)
+                    .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], RED));
+            }
         }
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .draw()?;
+        if pi == 0 {
+            chart
+                .configure_series_labels()
+                .position(SeriesLabelPosition::UpperRight)
+                .background_style(WHITE.mix(0.85))
+                .border_style(BLACK)
+                .label_font(("sans-serif", 11))
+                .draw()?;
+        }
     }
     root.present()
         .with_context(|| format!("writing {}", path.display()))?;
     Ok(())
 }
 
-fn plot_roa(path: &Path, m: &RoaMap) -> Result<()> {
-    let root = BitMapBackend::new(path, (640, 560)).into_drawing_area();
+fn plot_roa(path: &Path, m: &RoaMap, set: &RecoverableSet) -> Result<()> {
+    let root = BitMapBackend::new(path, (700, 600)).into_drawing_area();
     root.fill(&WHITE)?;
     let (dx, dy) = ((m.x1[1] - m.x1[0]) / 2.0, (m.x2[1] - m.x2[0]) / 2.0);
     let title = format!(
-        "region of attraction: {}, 10 N, model error {:+.0} % ({:.0} % balanced)",
+        "{}, 10 N, model error {:+.0} %, d = {} rad/s^2: {:.1} % of the recoverable set",
         m.controller,
         m.model_error * 100.0,
-        100.0 * m.fraction
+        m.disturbance,
+        100.0 * m.share_of_recoverable
     );
+    let (x0, x1) = (m.x1[0] - dx, m.x1[m.x1.len() - 1] + dx);
+    let (y0, y1) = (m.x2[0] - dy, m.x2[m.x2.len() - 1] + dy);
     let mut chart = ChartBuilder::on(&root)
         .margin(10)
         .x_label_area_size(40)
         .y_label_area_size(50)
-        .caption(title, ("sans-serif", 15))
-        .build_cartesian_2d(
-            (m.x1[0] - dx)..(m.x1[m.x1.len() - 1] + dx),
-            (m.x2[0] - dy)..(m.x2[m.x2.len() - 1] + dy),
-        )?;
+        .caption(title, ("sans-serif", 14))
+        .build_cartesian_2d(x0..x1, y0..y1)?;
     chart
         .configure_mesh()
         .x_desc("x1(0) / rad")
         .y_desc("x2(0) / (rad/s)")
         .draw()?;
     let ok = RGBColor(44, 160, 44);
-    let bad = RGBColor(230, 230, 230);
-    chart.draw_series(m.balanced.iter().enumerate().flat_map(|(r, cells)| {
-        cells.iter().enumerate().map(move |(c, &b)| {
-            let (x, y) = (m.x1[c], m.x2[r]);
-            Rectangle::new(
-                [(x - dx, y - dy), (x + dx, y + dy)],
-                if b { ok.filled() } else { bad.filled() },
-            )
-        })
-    }))?;
+    let bad = RGBColor(225, 225, 225);
+    chart
+        .draw_series(m.balanced.iter().enumerate().flat_map(|(r, cells)| {
+            cells
+                .iter()
+                .enumerate()
+                .filter(|(_, &b)| b)
+                .map(move |(c, _)| {
+                    let (x, y) = (m.x1[c], m.x2[r]);
+                    Rectangle::new([(x - dx, y - dy), (x + dx, y + dy)], ok.filled())
+                })
+        }))?
+        .label("balanced within 5 s")
+        .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 12, y + 5)], ok.filled()));
+    chart
+        .draw_series(m.balanced.iter().enumerate().flat_map(|(r, cells)| {
+            cells
+                .iter()
+                .enumerate()
+                .filter(|(_, &b)| !b)
+                .map(move |(c, _)| {
+                    let (x, y) = (m.x1[c], m.x2[r]);
+                    Rectangle::new([(x - dx, y - dy), (x + dx, y + dy)], bad.filled())
+                })
+        }))?
+        .label("not balanced")
+        .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 12, y + 5)], bad.filled()));
+    for (i, curve) in [&set.upper, &set.lower].into_iter().enumerate() {
+        let pts: Vec<(f64, f64)> = curve
+            .iter()
+            .copied()
+            .filter(|p| p.0 >= x0 && p.0 <= x1 && p.1 >= y0 && p.1 <= y1)
+            .collect();
+        let s = chart.draw_series(LineSeries::new(pts, BLACK.stroke_width(2)))?;
+        if i == 0 {
+            s.label("recoverable set's boundary")
+                .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], BLACK.stroke_width(2)));
+        }
+    }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .background_style(WHITE.mix(0.9))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 12))
+        .draw()?;
     root.present()
         .with_context(|| format!("writing {}", path.display()))?;
     Ok(())
@@ -978,24 +1954,26 @@ fn plot_lag(path: &Path, by_rate: &[LagPoint], by_step: &[LagPoint]) -> Result<(
     let panels = root.split_evenly((1, 2));
     let series =
         |points: &[LagPoint], c: &str, key: &dyn Fn(&LagPoint) -> f64| -> Vec<(f64, f64)> {
-            points
+            let mut v: Vec<(f64, f64)> = points
                 .iter()
                 .filter(|p| p.controller == c && p.outcome.settling_time.is_finite())
-                .map(|p| (key(p).log10(), p.outcome.settling_time))
-                .collect()
+                .map(|p| (key(p), p.outcome.settling_time))
+                .collect();
+            v.sort_by(|a, b| a.0.total_cmp(&b.0));
+            v
         };
     for (i, (points, caption, key, xdesc)) in [
         (
             by_rate,
             "settling time over the network rate (h = 1 ms)",
             (&|p: &LagPoint| p.prnn_rate) as &dyn Fn(&LagPoint) -> f64,
-            "log10 rate / (1/s)",
+            "rate / (1/s), log axis",
         ),
         (
             by_step,
             "settling time over the step size (rate 1000 1/s)",
             &|p: &LagPoint| p.step_size * 1e3,
-            "log10 step / ms",
+            "step / ms, log axis",
         ),
     ]
     .into_iter()
@@ -1010,30 +1988,31 @@ fn plot_lag(path: &Path, by_rate: &[LagPoint], by_step: &[LagPoint]) -> Result<(
                 (l.min(p.0), h.max(p.0))
             });
         let y1 = all.iter().map(|p| p.1).fold(0.0, f64::max).max(0.1) * 1.1;
-        let (x0, x1) = if x0.is_finite() {
-            (x0 - 0.1, x1 + 0.1)
+        let (x0, x1) = if x0.is_finite() && x0 > 0.0 {
+            (x0 / 1.5, x1 * 1.5)
         } else {
-            (0.0, 1.0)
+            (1.0, 10.0)
         };
         let mut chart = ChartBuilder::on(&panels[i])
             .margin(10)
             .x_label_area_size(35)
             .y_label_area_size(50)
             .caption(caption, ("sans-serif", 16))
-            .build_cartesian_2d(x0..x1, 0.0..y1)?;
+            .build_cartesian_2d((x0..x1).log_scale(), 0.0..y1)?;
         chart
             .configure_mesh()
             .x_desc(xdesc)
             .y_desc("2 % settling time / s")
             .draw()?;
-        for (name, pts, color) in [
-            ("prnn-abc-no-rls", &a, COLORS[0]),
-            ("exact-qp", &b, COLORS[3]),
+        for (kind, pts) in [
+            (ControllerKind::PrnnAbcNoRls, &a),
+            (ControllerKind::ExactQp, &b),
         ] {
+            let (color, _, _) = style_of(kind);
             let style = color.stroke_width(2);
             chart
                 .draw_series(LineSeries::new(pts.iter().copied(), style))?
-                .label(name)
+                .label(kind.name())
                 .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], style));
             chart.draw_series(pts.iter().map(|&p| Circle::new(p, 3, color.filled())))?;
         }
@@ -1043,6 +2022,87 @@ fn plot_lag(path: &Path, by_rate: &[LagPoint], by_step: &[LagPoint]) -> Result<(
             .border_style(BLACK)
             .draw()?;
     }
+    root.present()
+        .with_context(|| format!("writing {}", path.display()))?;
+    Ok(())
+}
+
+fn plot_pareto(path: &Path, tuning: &Tuning) -> Result<()> {
+    let root = BitMapBackend::new(path, (900, 650)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let ok: Vec<&TuningPoint> = tuning
+        .points
+        .iter()
+        .filter(|p| !p.fell && p.settling_time.is_finite() && p.integral_u2 > 0.0)
+        .collect();
+    let (x0, x1) = range_of(ok.iter().map(|p| p.settling_time));
+    let (ylo, yhi) = ok
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), p| {
+            (l.min(p.integral_u2), h.max(p.integral_u2))
+        });
+    let (ylo, yhi) = if ylo.is_finite() {
+        (ylo / 1.3, yhi * 1.3)
+    } else {
+        (0.1, 10.0)
+    };
+    let mut chart = ChartBuilder::on(&root)
+        .margin(10)
+        .x_label_area_size(40)
+        .y_label_area_size(60)
+        .caption(
+            "regulation-0.2: settling time against effort over each controller's gain",
+            ("sans-serif", 16),
+        )
+        .build_cartesian_2d(x0.max(0.0)..x1, (ylo..yhi).log_scale())?;
+    chart
+        .configure_mesh()
+        .x_desc("2 % settling time / s")
+        .y_desc("integral of u^2 / N^2 s, log axis")
+        .draw()?;
+    for kind in TUNED {
+        let (color, _, marker) = style_of(kind);
+        let mut pts: Vec<(f64, f64)> = ok
+            .iter()
+            .filter(|p| p.controller == kind.name())
+            .map(|p| (p.settling_time, p.integral_u2))
+            .collect();
+        pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let style = color.stroke_width(2);
+        chart
+            .draw_series(LineSeries::new(pts.clone(), style))?
+            .label(kind.name())
+            .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], style));
+        match marker % 3 {
+            0 => chart.draw_series(pts.into_iter().map(|p| Circle::new(p, 4, color.filled())))?,
+            1 => chart.draw_series(
+                pts.into_iter()
+                    .map(|p| TriangleMarker::new(p, 5, color.filled())),
+            )?,
+            _ => chart.draw_series(
+                pts.into_iter()
+                    .map(|p| Cross::new(p, 5, color.stroke_width(2))),
+            )?,
+        };
+    }
+    if tuning.target_settling_time.is_finite() {
+        let t = tuning.target_settling_time;
+        chart
+            .draw_series(DashedLineSeries::new(
+                [(t, ylo), (t, yhi)],
+                6,
+                6,
+                BLACK.stroke_width(1),
+            ))?
+            .label("matched settling time")
+            .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], BLACK));
+    }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .draw()?;
     root.present()
         .with_context(|| format!("writing {}", path.display()))?;
     Ok(())

@@ -32,6 +32,7 @@
 //! m_c = 1.0
 //! ```
 
+use crate::linear::Weights;
 use anyhow::{bail, Context, Result};
 use plant_rapier::RapierSettings;
 use prnn_abc::backstepping::Reference;
@@ -73,6 +74,10 @@ pub struct Scenario {
     /// [`crate::evaluate::evaluate`] only.
     #[serde(skip)]
     pub measurement: MeasurementSpec,
+    /// The stage weights of the `lqr` and `mpc` baselines (set by sweeps with the parameter
+    /// `lqr_r`; [`Weights::default`] otherwise).
+    #[serde(skip)]
+    pub lqr_weights: Weights,
 }
 
 /// Sensor noise and delay between the plant and the controller.

@@ -28,7 +28,8 @@
 //! with `disturbance`), `noise_x1` (0 rad), `noise_x2` (0 rad/s), `noise_x2_dot` (0 rad/s^2: the
 //! standard deviations of white Gaussian noise on what the controller measures), `delay` (0: whole
 //! communication steps by which the measurement lags) and `acceleration_source` (0: the
-//! estimators' finite difference, 1: the measured `x2_dot`).
+//! estimators' finite difference, 1: the measured `x2_dot`) and `lqr_r` (0.01 1/N^2: the force
+//! weight of the `lqr` and `mpc` baselines, see [`crate::linear::Weights`]).
 //!
 //! The noise of a sample's draw is seeded from `(seed, draw)`, so every controller of a draw sees
 //! the same noise sequence; in a grid every run sees the sequence of seed 0.
@@ -36,7 +37,9 @@
 //! In a sample with `C` combinations of the name lists, run `i` is draw `i / C` with combination
 //! `i mod C`; a draw's values come from a generator seeded with `(seed, draw)` only, so a run is
 //! the same whichever shard or thread runs it, and every controller sees the same draws. Shard
-//! `K/N` holds the runs with `i mod N = K`.
+//! `K/N` holds the runs with `(i + floor(i / N)) mod N = K`: every part gets the same number of
+//! runs (to one), and since the assignment shifts by one every `N` ids, a part does not hold
+//! one controller only when the number of controllers divides `N`.
 
 use crate::controllers::ControllerKind;
 use crate::evaluate::{evaluate, Outcome};
@@ -54,7 +57,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 /// The parameters of a run in column order, with their defaults.
-pub const PARAMETERS: [(&str, Value); 23] = [
+pub const PARAMETERS: [(&str, Value); 24] = [
     ("controller", Value::Text("prnn-abc")),
     ("plant", Value::Text("analytic")),
     ("x1", Value::Num(0.2)),
@@ -78,6 +81,7 @@ pub const PARAMETERS: [(&str, Value); 23] = [
     ("noise_x2_dot", Value::Num(0.0)),
     ("delay", Value::Num(0.0)),
     ("acceleration_source", Value::Num(0.0)),
+    ("lqr_r", Value::Num(0.01)),
 ];
 
 /// The metric columns of `runs.csv`, after the parameters.
@@ -351,6 +355,15 @@ impl Sweep {
         }
     }
 
+    /// The draw of run `i` in a sample (its index in a grid): the runs of one draw share every
+    /// drawn value and the noise sequence.
+    pub fn draw(&self, i: usize) -> usize {
+        match self.sample {
+            Some(_) => i / self.crossed(),
+            None => i,
+        }
+    }
+
     /// The controller, plant and scenario of run `i`.
     pub fn scenario(&self, i: usize) -> Result<(ControllerKind, PlantKind, Scenario)> {
         let (kind, plant, mut scenario) = run_scenario(&self.values(i))?;
@@ -404,6 +417,8 @@ pub fn run_scenario(values: &[RunValue]) -> Result<(ControllerKind, PlantKind, S
         (0.0..=1000.0).contains(&delay) && delay.fract() == 0.0,
         "delay = {delay}: a whole number of steps from 0 to 1000"
     );
+    let lqr_r = num(23);
+    ensure!(lqr_r > 0.0, "lqr_r = {lqr_r}: must be > 0");
     let source = num(22);
     ensure!(
         source == 0.0 || source == 1.0,
@@ -475,6 +490,10 @@ pub fn run_scenario(values: &[RunValue]) -> Result<(ControllerKind, PlantKind, S
             delay: delay as u32,
             seed: 0,
         },
+        lqr_weights: crate::linear::Weights {
+            r: lqr_r,
+            ..crate::linear::Weights::default()
+        },
     };
     scenario.validate()?;
     Ok((controller, plant, scenario))
@@ -502,7 +521,7 @@ impl SplitMix64 {
     }
 }
 
-/// Which part of a sweep to run: the runs with `id mod count = index`.
+/// Which part of a sweep to run: the runs with `(id + floor(id / count)) mod count = index`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Shard {
     /// This part, from 0 to `count - 1`.
@@ -567,7 +586,7 @@ impl Shard {
 
     /// Whether run `id` belongs to this shard.
     pub fn contains(&self, id: usize) -> bool {
-        id % self.count == self.index
+        (id + id / self.count) % self.count == self.index
     }
 }
 
@@ -766,6 +785,15 @@ pub fn run_ids(
 
 /// Runs `sweep` (or its shard) and writes `out/runs.csv` and `out/summary.json`.
 pub fn run(sweep: &Sweep, out: &Path, options: &Options) -> Result<Summary> {
+    run_with_outcomes(sweep, out, options).map(|(summary, _)| summary)
+}
+
+/// [`run`], also returning every run's values and outcome in run order.
+pub fn run_with_outcomes(
+    sweep: &Sweep,
+    out: &Path,
+    options: &Options,
+) -> Result<(Summary, RunOutcomes)> {
     let ids: Vec<usize> = (0..sweep.len())
         .filter(|&i| options.shard.is_none_or(|s| s.contains(i)))
         .collect();
@@ -812,7 +840,7 @@ pub fn run(sweep: &Sweep, out: &Path, options: &Options) -> Result<Summary> {
         controllers: aggregate(&header, &rows)?,
     };
     write_summary(&out.join("summary.json"), &summary)?;
-    Ok(summary)
+    Ok((summary, outcomes))
 }
 
 /// Joins the shards in `dirs` (each with `runs.csv` and `summary.json`) into `out`; fails on a

@@ -1,6 +1,6 @@
-//! A smoke-sized report (3 x 3 region-of-attraction grids, a 14-run robustness sample): every
-//! file it promises, one results row per scenario, controller and plant, and the properties the
-//! rows must have whatever the numbers.
+//! The quick report (5 x 5 region-of-attraction grids, a few draws per robustness sample, a short
+//! tuning sweep): every file it promises, one results row per scenario, controller and plant, and
+//! the properties the rows must have whatever the numbers.
 
 use prnn_cosim::report::{run, Options};
 use std::collections::BTreeSet;
@@ -9,26 +9,26 @@ use std::collections::BTreeSet;
 fn a_small_report_has_every_row_figure_and_section() {
     let root = xtask::package::workspace_root();
     let dir = tempfile::tempdir().unwrap();
-    let robustness = dir.path().join("robustness.toml");
-    std::fs::write(
-        &robustness,
-        "description = \"tiny\"\nruns = 2\nseed = 5\n[parameters]\ncontroller = [\"prnn-abc\", \"prnn-abc-paper-rls\", \"prnn-abc-no-rls\", \"exact-qp\", \"saturated-backstepping\", \"lqr\", \"mpc\"]\nmodel_error = { min = -0.2, max = 0.2 }\nstop_time = 6.0\n",
-    )
-    .unwrap();
     let out = dir.path().join("report");
     let options = Options {
         out: out.clone(),
         fmu: xtask::package::build_fmu(false).unwrap(),
         scenarios: root.join("scenarios"),
-        robustness,
-        roa_points: 3,
+        robustness: root.join("sweeps/robustness.toml"),
+        roa_points: 5,
+        quick: true,
     };
     let md = std::fs::read_to_string(run(&options).unwrap()).unwrap();
     for section in [
+        "## Headline",
+        "## Settling time against effort",
         "## Every shipped scenario",
         "## Regions of attraction",
         "## The cost of the network's lag",
-        "## Robustness over a Monte-Carlo sample",
+        "## Robustness over Monte-Carlo samples",
+        "### noise",
+        "### delay",
+        "## The network rate of `prnn-abc`",
         "**Asymptotic stability",
         "**Optimal control effort",
         "**Constraint satisfaction",
@@ -46,16 +46,10 @@ fn a_small_report_has_every_row_figure_and_section() {
             (p.extension()? == "toml").then(|| p.file_stem().unwrap().to_string_lossy().into())
         })
         .collect();
-    let controllers = [
-        "prnn-abc",
-        "prnn-abc-robust",
-        "prnn-abc-paper-rls",
-        "prnn-abc-no-rls",
-        "exact-qp",
-        "saturated-backstepping",
-        "lqr",
-        "mpc",
-    ];
+    let controllers: Vec<&str> = prnn_cosim::controllers::ControllerKind::ALL
+        .iter()
+        .map(|k| k.name())
+        .collect();
     assert_eq!(rows.len(), scenarios.len() * controllers.len() * 2);
     let keys: BTreeSet<(String, String, String)> = rows
         .iter()
@@ -68,7 +62,7 @@ fn a_small_report_has_every_row_figure_and_section() {
         })
         .collect();
     for s in &scenarios {
-        for c in controllers {
+        for &c in &controllers {
             for p in ["analytic", "rapier"] {
                 assert!(
                     keys.contains(&(s.clone(), c.into(), p.into())),
@@ -90,7 +84,7 @@ fn a_small_report_has_every_row_figure_and_section() {
             assert!(r.get(k).is_some(), "{r} lacks {k}");
         }
         // The MPC's bound is a hard constraint: its raw command is never outside.
-        if r["controller"] == "mpc" {
+        if r["controller"] == "mpc" || r["controller"] == "mpc-dob" {
             assert_eq!(r["time_outside_bound"].as_f64(), Some(0.0), "{r}");
         }
     }
@@ -99,14 +93,22 @@ fn a_small_report_has_every_row_figure_and_section() {
         "headline.md",
         "roa.json",
         "lag.json",
+        "robustness.json",
+        "tuning.json",
+        "tuning-pareto.png",
+        "sensitivity.json",
+        "cost.json",
+        "citations.json",
         "network-lag.png",
         "controllers-regulation-0.5.png",
         "region-of-attraction-prnn-abc.png",
         "region-of-attraction-mpc.png",
         "region-of-attraction-prnn-abc-model-error--50.png",
         "region-of-attraction-prnn-abc-paper-rls-model-error-+50.png",
-        "robustness/runs.csv",
-        "robustness/summary.json",
+        "region-of-attraction-lqr-dob-disturbance-2.png",
+        "robustness/nominal/runs.csv",
+        "robustness/noise/summary.json",
+        "robustness/delay/runs.csv",
     ] {
         assert!(out.join(file).is_file(), "missing {file}");
     }

@@ -1,0 +1,215 @@
+"""The report's numbers against the data they cite, and its statistics recomputed independently.
+
+The test command writes the quick report into target/report-check (`prnn-cosim report --quick`);
+PRNN_REPORT_DIR points elsewhere. Every number of the headline's and the claims' prose is listed
+in citations.json with the datum it shows; here each datum is looked up in its file and printed
+again with the report's rule, every measured-looking number of that prose must be one of them,
+and the sign tests, Wilson intervals and the ordering of the region maps are recomputed from the
+raw rows with SciPy and NumPy.
+"""
+
+import csv
+import json
+import math
+import os
+import pathlib
+import re
+
+import numpy as np
+import pytest
+from scipy.stats import binomtest
+
+import reference as ref
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+REPORT = pathlib.Path(os.environ.get("PRNN_REPORT_DIR", ROOT / "target" / "report-check"))
+
+pytestmark = pytest.mark.skipif(
+    not (REPORT / "REPORT.md").is_file(),
+    reason=f"{REPORT}/REPORT.md is missing: run `prnn-cosim report --quick --out {REPORT}`",
+)
+
+
+def sig3(v):
+    """The report's number format: 3 significant digits, 2-digit mantissa exponent form below
+    1e-3 and from 1e4, `inf`, `-` for NaN."""
+    if v is None or (isinstance(v, float) and math.isnan(v)):
+        return "-"
+    if math.isinf(v):
+        return "inf"
+    if v == 0:
+        return "0"
+    if abs(v) >= 1e4 or abs(v) < 1e-3:
+        mantissa, exponent = f"{v:.2e}".split("e")
+        return f"{mantissa}e{int(exponent)}"
+    digits = max(0, 2 - math.floor(math.log10(abs(v))))
+    return f"{v:.{digits}f}"
+
+
+def lookup(data, path):
+    """Resolves `/`-separated parts: consecutive `key=value` selectors pick the one entry of a
+    list that matches them all; other parts are list indices or field names."""
+    parts = path.split("/")
+    i = 0
+    while i < len(parts):
+        if "=" in parts[i]:
+            matches = data
+            while i < len(parts) and "=" in parts[i]:
+                key, value = parts[i].split("=", 1)
+                matches = [x for x in matches if same(x.get(key), value)]
+                i += 1
+            assert len(matches) == 1, f"{path}: selects {len(matches)} entries"
+            data = matches[0]
+            continue
+        data = data[int(parts[i])] if isinstance(data, list) else data[parts[i]]
+        i += 1
+    return data
+
+
+def same(field, text):
+    if isinstance(field, (int, float)) and not isinstance(field, bool):
+        return float(text) == float(field)
+    return str(field) == text
+
+
+def printed(value, fmt):
+    if fmt == "sig3":
+        return sig3(value)
+    if fmt == "pct0":
+        return f"{100 * value:.0f}"
+    if fmt == "pct1":
+        return f"{100 * value:.1f}"
+    if fmt == "int":
+        return str(int(value))
+    raise AssertionError(f"unknown format {fmt}")
+
+
+def prose(md):
+    """The paragraphs of the headline and of the claims section that start with a bold title."""
+    paragraphs = []
+    for section in ["## Headline", "## The paper's claims against the numbers"]:
+        start = md.index(section)
+        end = md.find("\n## ", start + 3)
+        body = md[start:end if end >= 0 else len(md)]
+        paragraphs += [p for p in body.split("\n\n") if p.startswith("**")]
+    return paragraphs
+
+
+@pytest.fixture(scope="module")
+def report():
+    md = (REPORT / "REPORT.md").read_text()
+    citations = json.loads((REPORT / "citations.json").read_text())
+    return md, citations
+
+
+def test_every_cited_number_is_its_datum(report):
+    md, citations = report
+    assert len(citations) >= 15
+    text = "\n\n".join(prose(md))
+    files = {}
+    for c in citations:
+        data = files.setdefault(c["file"], json.loads((REPORT / c["file"]).read_text()))
+        value = lookup(data, c["path"])
+        assert printed(value, c["format"]) == c["text"], c
+        assert c["text"] in text, c
+
+
+def test_every_measured_number_of_the_prose_is_cited(report):
+    md, citations = report
+    cited = {c["text"] for c in citations}
+    # Numbers with a decimal point or an exponent, not part of a name (regulation-0.2, B.2).
+    pattern = re.compile(r"(?<![\w.\-])-?\d+\.\d+(?:e-?\d+)?(?![\w.])|(?<![\w.\-])\d+e-?\d+")
+    for paragraph in prose(md):
+        for number in pattern.findall(paragraph):
+            assert number in cited, f"{number} in: {paragraph[:120]}..."
+
+
+def rows(sample):
+    with open(REPORT / "robustness" / sample / "runs.csv") as f:
+        return list(csv.DictReader(f))
+
+
+def test_paired_counts_and_intervals_from_the_raw_rows():
+    summary = json.loads((REPORT / "robustness.json").read_text())
+    for sample in summary:
+        runs = rows(sample["name"])
+        by = {}
+        # A sample's runs come in draws of one run per controller, in run-id order.
+        controllers = [c["controller"] for c in sample["controllers"]]
+        for r in runs:
+            draw = int(r["id"]) // len(controllers)
+            err = math.inf if r["fell"] == "true" else float(r["rms_error_after_5s"])
+            by.setdefault(r["controller"], {})[draw] = (err, r)
+        ours = by["prnn-abc"]
+        for c in sample["controllers"]:
+            mine = by[c["controller"]]
+            n = len(mine)
+            assert c["runs"] == n
+            ok = sum(1 for e, r in mine.values()
+                     if r["fell"] == "false" and float(r["balance_time"]) <= 5.0)
+            assert c["balanced"] == ok
+            lo, hi = c["balanced_ci"]
+            ci = binomtest(ok, n).proportion_ci(0.95, method="wilson")
+            assert abs(lo - ci.low) < 1e-9 and abs(hi - ci.high) < 1e-9, c
+            finite = [e for e, _ in mine.values() if math.isfinite(e)]
+            if finite:
+                assert abs(c["mean_rms"] - np.mean(finite)) <= 1e-12 * abs(np.mean(finite))
+                assert c["mean_rms_ci"][0] <= c["mean_rms"] <= c["mean_rms_ci"][1]
+            if c["controller"] == "prnn-abc":
+                assert c["versus_prnn_abc"] is None
+                continue
+            better = sum(1 for d, (e, _) in mine.items() if ours[d][0] < e)
+            worse = sum(1 for d, (e, _) in mine.items() if e < ours[d][0])
+            v = c["versus_prnn_abc"]
+            assert (v["prnn_abc_better"], v["other_better"]) == (better, worse), c
+            if better + worse:
+                p = binomtest(better, better + worse, 0.5).pvalue
+                assert abs(v["p_value"] - p) <= 1e-9 * max(p, 1e-300), (v, p)
+
+
+def saved_by_full_force(x1, x2, side, u_max=10.0, h=1e-3):
+    """Whether the full force that opposes a fall to `side` (+1: positive angles) turns the pole
+    back before it passes that side's saturated equilibrium: the pole alone (eq. 1-3, the cart
+    free), RK4 at 1 ms, the plant's parameters."""
+    p = dict(g=9.8, m_c=1.0, m=0.1, l=0.5)
+    u = -side * u_max  # B > 0: a negative force opposes a positive lean
+    x1e = side * math.atan(u_max / (p["g"] * (p["m_c"] + p["m"])))
+
+    def f(z):
+        a, b = ref.model_ab(z[0], z[1], **p)
+        return np.array([z[1], a + b * u])
+
+    z = np.array([x1, x2], dtype=float)
+    for _ in range(20000):
+        if side * z[1] < 0 and side * (z[0] - x1e) < 0:
+            return True
+        if abs(z[0]) >= math.pi / 2:
+            return False
+        k1 = f(z)
+        k2 = f(z + 0.5 * h * k1)
+        k3 = f(z + 0.5 * h * k2)
+        k4 = f(z + h * k3)
+        z = z + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return False
+
+
+def test_region_maps_are_oriented_and_bounded_by_the_physics():
+    """Cell [row][column] of a map is the run from (x1[column], x2[row]). The recoverable set is
+    recomputed here cell by cell by full-force runs of the pole (neither side's full opposing
+    force loses it), and no controller balances a cell outside it: a transposed map would put
+    balanced cells where the pole cannot be saved."""
+    maps = json.loads((REPORT / "roa.json").read_text())
+    x1, x2 = maps[0]["x1"], maps[0]["x2"]
+    expected = [[abs(a) < math.pi / 2 and saved_by_full_force(a, b, +1)
+                 and saved_by_full_force(a, b, -1) for a in x1] for b in x2]
+    assert any(map(any, expected)) and not all(map(all, expected))
+    for m in maps:
+        assert len(m["balanced"]) == len(m["x2"])
+        assert all(len(r) == len(m["x1"]) for r in m["balanced"])
+        if m["disturbance"] != 0:
+            continue
+        assert (m["x1"], m["x2"]) == (x1, x2)
+        assert m["recoverable"] == expected, m["controller"]
+        outside = [(x1[c], x2[r]) for r in range(len(x2)) for c in range(len(x1))
+                   if m["balanced"][r][c] and not expected[r][c]]
+        assert not outside, (m["controller"], outside)
