@@ -126,7 +126,7 @@ def test_every_parameter_accepts_its_declared_min_and_max_and_nothing_beyond(mak
 def test_invalid_integer_parameter_is_rejected(make_slave, vr):
     logged = make_slave()
     msg = expect_error(logged, lambda: logged.slave.setInteger([vr["rls_mode"]], [7]), "rls_mode")
-    assert "must be one of 0 (off), 1 (paper), 2 (robust), 3 (disturbance)" in msg
+    assert "must be one of 0 (off), 1 (paper), 2 (robust), 3 (disturbance), 4 (disturbance_only)" in msg
 
 
 def test_modes_are_enumerations_with_named_items_set_through_the_integer_setter(make_slave, md, vr):

@@ -769,11 +769,17 @@ pub fn run(options: &Options) -> Result<PathBuf> {
     let gains: Vec<(ControllerKind, f64)> = TUNED
         .iter()
         .flat_map(|&kind| {
-            let grid = if tuned_by_r(kind) {
-                geomspace(1e-4, 10.0, k)
+            // The grid and the default gain (r = 0.01, c1 = c2 = 5 1/s).
+            let mut grid = if tuned_by_r(kind) {
+                let mut g = geomspace(1e-4, 10.0, k);
+                g.push(crate::linear::Weights::default().r);
+                g
             } else {
-                geomspace(1.5, 30.0, k)
+                let mut g = geomspace(1.5, 30.0, k);
+                g.push(prnn_abc::ControllerParams::default().c1);
+                g
             };
+            grid.sort_by(f64::total_cmp);
             grid.into_iter().map(move |g| (kind, g))
         })
         .collect();
@@ -1165,6 +1171,38 @@ fn headline(d: &Data, cites: &mut Cites) -> String {
         let _ = writeln!(s);
         let _ = writeln!(s);
     }
+    // Sensors: noise and delay.
+    let mut sensors = Vec::new();
+    for sample in ["noise", "delay"] {
+        let Some(x) = d.sample(sample) else { continue };
+        let mut parts = Vec::new();
+        for c in ["prnn-abc", "prnn-abc-dob", "lqr-dob", "mpc-dob"] {
+            if let Some(st) = d.stats(sample, c) {
+                let fell = cites.int(st.fell, r, stats_path(sample, c, "fell"));
+                let ok = cites.pct(
+                    st.balanced_share,
+                    1,
+                    r,
+                    stats_path(sample, c, "balanced_share"),
+                );
+                parts.push(format!("`{c}` falls in {fell} and balances {ok} %"));
+            }
+        }
+        let draws = cites.int(x.draws, r, format!("name={sample}/draws"));
+        let what = if sample == "noise" {
+            "sensor noise"
+        } else {
+            "one period of delay"
+        };
+        sensors.push(format!("with {what} ({draws} draws) {}", parts.join(", ")));
+    }
+    if !sensors.is_empty() {
+        let _ = writeln!(
+            s,
+            "**Noise and delay.** {} (`prnn-abc-dob` is `prnn-abc` without the parameter RLS; the variants are described under Robustness).\n",
+            capitalised(&sensors.join("; "))
+        );
+    }
     // Bound handling.
     let outside = |prefix: &dyn Fn(&str) -> bool| {
         d.rows
@@ -1514,7 +1552,7 @@ fn write_markdown(
     );
     let _ = writeln!(
         w,
-        "`prnn-abc` over the network rate lambda on the first draws of each robustness sample. Data in `sensitivity.json`.\n"
+        "`prnn-abc` over the network rate lambda on the first draws of each robustness sample. Data in `sensitivity.json`. Where the bound is inactive the network's equilibrium is phi = 0 and its output the exact `-P/Q` whatever lambda, so the rate only matters while the bound binds.\n"
     );
     let _ = writeln!(
         w,
@@ -1715,19 +1753,21 @@ fn style_of(kind: ControllerKind) -> (RGBColor, Option<(u32, u32)>, usize) {
     (COLORS[i % COLORS.len()], dash, i)
 }
 
-type Chart<'a> = ChartContext<
-    'a,
-    BitMapBackend<'a>,
-    Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
->;
-
-/// Draws one controller's curve in its style, with a marker every `every` points, labelled.
-fn draw_curve(
-    chart: &mut Chart,
+/// Draws one controller's curve in its style, with a marker every `every` points, labelled with
+/// its line and marker.
+fn draw_curve<'a, Y>(
+    chart: &mut ChartContext<
+        'a,
+        BitMapBackend<'a>,
+        Cartesian2d<plotters::coord::types::RangedCoordf64, Y>,
+    >,
     kind: ControllerKind,
     points: Vec<(f64, f64)>,
     every: usize,
-) -> Result<()> {
+) -> Result<()>
+where
+    Y: Ranged<ValueType = f64>,
+{
     let (color, dash, marker) = style_of(kind);
     let style = color.stroke_width(2);
     let series = match dash {
@@ -1736,30 +1776,62 @@ fn draw_curve(
             chart.draw_series(DashedLineSeries::new(points.clone(), on, off, style))?
         }
     };
-    series
-        .label(kind.name())
-        .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], style));
+    let mark = glyph(marker);
+    let shifted: Vec<(i32, i32)> = mark.iter().map(|&(x, y)| (x + 10, y)).collect();
+    let thin = color.stroke_width(2);
+    series.label(kind.name()).legend(move |(x, y)| {
+        EmptyElement::at((x, y))
+            + PathElement::new([(0, 0), (20, 0)], style)
+            + PathElement::new(shifted.clone(), thin)
+    });
     let offset = marker * every.max(1) / ControllerKind::ALL.len();
-    let marks: Vec<(f64, f64)> = points
-        .iter()
-        .skip(offset)
-        .step_by(every.max(1))
-        .copied()
-        .collect();
-    match marker % 3 {
-        0 => chart.draw_series(marks.into_iter().map(|p| Circle::new(p, 3, color.filled())))?,
-        1 => chart.draw_series(
-            marks
-                .into_iter()
-                .map(|p| TriangleMarker::new(p, 4, color.filled())),
-        )?,
-        _ => chart.draw_series(
-            marks
-                .into_iter()
-                .map(|p| Cross::new(p, 4, color.stroke_width(1))),
-        )?,
-    };
+    chart.draw_series(
+        points
+            .iter()
+            .skip(offset)
+            .step_by(every.max(1))
+            .map(|&p| EmptyElement::at(p) + PathElement::new(mark.clone(), thin)),
+    )?;
     Ok(())
+}
+
+fn capitalised(text: &str) -> String {
+    let mut c = text.chars();
+    c.next()
+        .map(|first| first.to_uppercase().chain(c).collect())
+        .unwrap_or_default()
+}
+
+/// The marker of style `k` as a path in pixels around its point: a circle (octagon), a
+/// triangle, a cross, a square, a diamond or a star, in turn.
+fn glyph(k: usize) -> Vec<(i32, i32)> {
+    match k % 6 {
+        0 => vec![
+            (4, 0),
+            (3, 3),
+            (0, 4),
+            (-3, 3),
+            (-4, 0),
+            (-3, -3),
+            (0, -4),
+            (3, -3),
+            (4, 0),
+        ],
+        1 => vec![(-4, 3), (4, 3), (0, -4), (-4, 3)],
+        2 => vec![(-4, -4), (4, 4), (0, 0), (-4, 4), (4, -4)],
+        3 => vec![(-3, -3), (3, -3), (3, 3), (-3, 3), (-3, -3)],
+        4 => vec![(0, -5), (4, 0), (0, 5), (-4, 0), (0, -5)],
+        _ => vec![
+            (-4, 0),
+            (4, 0),
+            (0, 0),
+            (0, -4),
+            (0, 4),
+            (0, 0),
+            (-3, -3),
+            (3, 3),
+        ],
+    }
 }
 
 fn range_of(points: impl Iterator<Item = f64>) -> (f64, f64) {
@@ -1795,29 +1867,15 @@ fn plot_traces(
         .filter_map(|(_, t)| t.last().map(|p| p[0]))
         .fold(0.0, f64::max)
         .max(1e-3);
-    let every = traces.iter().map(|(_, t)| t.len()).max().unwrap_or(1) / 12;
-    let reference = traces.iter().find(|(k, _)| *k == ControllerKind::PrnnAbc);
-    for (pi, caption) in [
-        "pole angle x1 / rad",
-        "force u / N",
-        "x1 - x1 of prnn-abc / rad (the curves that coincide above)",
-    ]
-    .into_iter()
-    .enumerate()
+    let every = traces.iter().map(|(_, t)| t.len()).max().unwrap_or(1) / 8;
+    for (pi, caption) in [("pole angle x1 / rad", 1usize), ("force u / N", 3)]
+        .into_iter()
+        .enumerate()
     {
-        let value = |trace: &[[f64; 4]], i: usize| -> f64 {
-            match pi {
-                0 => trace[i][1],
-                1 => trace[i][3],
-                _ => reference
-                    .and_then(|(_, r)| r.get(i))
-                    .map_or(f64::NAN, |r| trace[i][1] - r[1]),
-            }
-        };
         let (lo, hi) = range_of(
             traces
                 .iter()
-                .flat_map(|(_, t)| (0..t.len()).map(move |i| value(t, i)))
+                .flat_map(|(_, t)| t.iter().map(move |p| p[caption.1]))
                 .chain(if pi == 1 {
                     vec![bounds.0, bounds.1]
                 } else {
@@ -1828,11 +1886,11 @@ fn plot_traces(
             .margin(10)
             .x_label_area_size(30)
             .y_label_area_size(70)
-            .caption(caption, ("sans-serif", 16))
+            .caption(caption.0, ("sans-serif", 16))
             .build_cartesian_2d(0.0..t_end, lo..hi)?;
         chart.configure_mesh().x_desc("t / s").draw()?;
         for (kind, t) in traces {
-            let points: Vec<(f64, f64)> = (0..t.len()).map(|i| (t[i][0], value(t, i))).collect();
+            let points = t.iter().map(|p| (p[0], p[caption.1])).collect();
             draw_curve(&mut chart, *kind, points, every)?;
         }
         if pi == 0 {
@@ -1843,8 +1901,14 @@ fn plot_traces(
                 ))?
                 .label("reference x1d")
                 .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], BLACK.mix(0.5)));
-        }
-        if pi == 1 {
+            chart
+                .configure_series_labels()
+                .position(SeriesLabelPosition::UpperRight)
+                .background_style(WHITE.mix(0.85))
+                .border_style(BLACK)
+                .label_font(("sans-serif", 11))
+                .draw()?;
+        } else {
             for (b, label) in [(bounds.1, "bound u_max"), (bounds.0, "bound u_min")] {
                 chart
                     .draw_series(DashedLineSeries::new(
@@ -1856,15 +1920,47 @@ fn plot_traces(
                     .label(label)
                     .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], RED));
             }
-        }
-        if pi == 0 {
             chart
                 .configure_series_labels()
-                .position(SeriesLabelPosition::UpperRight)
+                .position(SeriesLabelPosition::LowerRight)
                 .background_style(WHITE.mix(0.85))
                 .border_style(BLACK)
                 .label_font(("sans-serif", 11))
                 .draw()?;
+        }
+    }
+    // The curves that coincide above, apart: |x1 - x1 of prnn-abc| on a log axis (1e-12 rad at
+    // the bottom stands for "equal").
+    if let Some((_, reference)) = traces.iter().find(|(k, _)| *k == ControllerKind::PrnnAbc) {
+        let floor = 1e-12;
+        let diff = |t: &[[f64; 4]]| -> Vec<(f64, f64)> {
+            t.iter()
+                .zip(reference)
+                .map(|(p, r)| (p[0], (p[1] - r[1]).abs().max(floor)))
+                .collect()
+        };
+        let top = traces
+            .iter()
+            .flat_map(|(_, t)| diff(t))
+            .map(|p| p.1)
+            .fold(1e-9, f64::max)
+            * 2.0;
+        let mut chart = ChartBuilder::on(&panels[2])
+            .margin(10)
+            .x_label_area_size(30)
+            .y_label_area_size(70)
+            .caption(
+                "|x1 - x1 of prnn-abc| / rad, log axis: the curves that coincide above",
+                ("sans-serif", 16),
+            )
+            .build_cartesian_2d(0.0..t_end, (floor..top).log_scale())?;
+        chart
+            .configure_mesh()
+            .x_desc("t / s")
+            .y_label_formatter(&|v| format!("{v:.0e}"))
+            .draw()?;
+        for (kind, t) in traces.iter().filter(|(k, _)| *k != ControllerKind::PrnnAbc) {
+            draw_curve(&mut chart, *kind, diff(t), every)?;
         }
     }
     root.present()
@@ -2003,6 +2099,7 @@ fn plot_lag(path: &Path, by_rate: &[LagPoint], by_step: &[LagPoint]) -> Result<(
             .configure_mesh()
             .x_desc(xdesc)
             .y_desc("2 % settling time / s")
+            .x_label_formatter(&|v| fmt_num(*v))
             .draw()?;
         for (kind, pts) in [
             (ControllerKind::PrnnAbcNoRls, &a),
@@ -2059,6 +2156,8 @@ fn plot_pareto(path: &Path, tuning: &Tuning) -> Result<()> {
         .configure_mesh()
         .x_desc("2 % settling time / s")
         .y_desc("integral of u^2 / N^2 s, log axis")
+        .y_labels(12)
+        .y_label_formatter(&|v| fmt_num(*v))
         .draw()?;
     for kind in TUNED {
         let (color, _, marker) = style_of(kind);

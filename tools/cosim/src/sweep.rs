@@ -369,7 +369,7 @@ impl Sweep {
         let (kind, plant, mut scenario) = run_scenario(&self.values(i))?;
         if let Some((_, seed)) = self.sample {
             let draw = (i / self.crossed()) as u64;
-            scenario.measurement.seed = SplitMix64::new(seed ^ 0x5eed_0f_0015e, draw).next_u64();
+            scenario.measurement.seed = SplitMix64::new(seed ^ NOISE_STREAM, draw).next_u64();
         }
         Ok((kind, plant, scenario))
     }
@@ -498,6 +498,10 @@ pub fn run_scenario(values: &[RunValue]) -> Result<(ControllerKind, PlantKind, S
     scenario.validate()?;
     Ok((controller, plant, scenario))
 }
+
+/// Mixed into a sample's seed for its noise, so that the noise of a draw is a stream of its own,
+/// not the one its values are drawn from.
+const NOISE_STREAM: u64 = 0x6e6f_6973_6500_0001;
 
 /// SplitMix64 (Steele, Lea, Flood 2014), seeded from the sweep's seed and the run's index.
 struct SplitMix64(u64);
