@@ -102,6 +102,49 @@ def report():
     return md, citations
 
 
+CONTROLLERS = ["prnn-abc-no-rls", "exact-qp", "saturated-backstepping", "lqr", "mpc",
+               "prnn-abc-dob", "exact-qp-dob", "lqr-dob", "mpc-dob", "prnn-abc",
+               "prnn-abc-robust", "prnn-abc-paper-rls"]
+
+
+def test_every_section_file_and_row_is_there(report):
+    md, _ = report
+    for section in ["## Controllers", "## Headline", "## Settling time against effort",
+                    "## Every shipped scenario", "## Regions of attraction",
+                    "## The cost of the network's lag", "## Robustness over Monte-Carlo samples",
+                    "### nominal", "### noise", "### delay", "## The network rate of `prnn-abc`",
+                    "**Asymptotic stability", "**Optimal control effort",
+                    "**Constraint satisfaction", "**Fast convergence of the network",
+                    "**Adaptation", "## Reproducing"]:
+        assert section in md, section
+    for name in ["headline.md", "results.json", "roa.json", "lag.json", "robustness.json",
+                 "tuning.json", "tuning-pareto.png", "sensitivity.json", "cost.json",
+                 "network-lag.png", "controllers-regulation-0.5.png",
+                 "region-of-attraction-prnn-abc.png",
+                 "region-of-attraction-prnn-abc-model-error--50.png",
+                 "region-of-attraction-lqr-dob-model-error-+50.png",
+                 "region-of-attraction-mpc-disturbance-2.png",
+                 "robustness/nominal/runs.csv", "robustness/noise/summary.json",
+                 "robustness/delay/runs.csv"]:
+        assert (REPORT / name).is_file(), name
+    results = json.loads((REPORT / "results.json").read_text())
+    scenarios = sorted(p.stem for p in (ROOT / "scenarios").glob("*.toml"))
+    keys = {(r["scenario"], r["controller"], r["plant"]) for r in results}
+    assert len(results) == len(keys) == len(scenarios) * len(CONTROLLERS) * 2
+    assert keys == {(s, c, p) for s in scenarios for c in CONTROLLERS for p in ["analytic", "rapier"]}
+    for r in results:
+        # The MPC's bound is a constraint of its QP: its raw command never leaves it.
+        if r["controller"].startswith("mpc"):
+            assert r["time_outside_bound"] == 0.0, r
+    # A table that would repeat another is replaced by a sentence saying so.
+    tables = [t for t in md.split("### ") if "| controller | plant | fell |" in t]
+    bodies = ["\n".join(line for line in t.splitlines() if line.startswith("| `")) for t in tables]
+    assert len(bodies) == len(set(bodies))
+    costs = json.loads((REPORT / "cost.json").read_text())
+    assert [c["controller"] for c in costs] == CONTROLLERS
+    assert all(c["ns_per_period"] > 0 for c in costs)
+
+
 def test_every_cited_number_is_its_datum(report):
     md, citations = report
     assert len(citations) >= 15

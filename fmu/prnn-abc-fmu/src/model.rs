@@ -256,7 +256,7 @@ pub static VARIABLES: [Variable<Access>; 39] = [
     var!("theta3_max", 36, Real, Parameter, Fixed, Some("1/(kg.m)"), lo(limits::THETA3_MAX), hi(limits::THETA3_MAX), &[], Access::Param(|p| &mut p.rls.theta3_max),
         "Robust RLS: upper bound of the estimate of 1/(l (m_c + m))"),
     var!("rls_mode", 40, Enumeration(&RLS_MODE), Parameter, Fixed, None, N, N, &[], Access::IntParam(IntParam::RlsMode),
-        "Estimator: off, paper (all three parameters), robust (m/(m_c+m) fixed, projection, bounded covariance), disturbance (robust plus a random-walk estimate d_hat of the disturbance, added to A-hat by the law; beyond the paper)"),
+        "Estimator: off, paper (all three parameters), robust (m/(m_c+m) fixed, projection, bounded covariance), disturbance (robust plus a random-walk estimate d_hat of the disturbance, added to A-hat by the law; beyond the paper), disturbance_only (that estimate alone, the parameters held)"),
     var!("acceleration_source", 41, Enumeration(&ACCELERATION_SOURCE), Parameter, Fixed, None, N, N, &[], Access::IntParam(IntParam::AccelerationSource),
         "Acceleration for the RLS: finite difference of x2 over the actual step, or the measured input x2_dot"),
     var!("phi_start", 42, Enumeration(&PHI_START), Parameter, Fixed, None, N, N, &[], Access::IntParam(IntParam::PhiStart),

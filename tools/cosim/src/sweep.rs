@@ -774,8 +774,9 @@ pub fn run_ids(
         ids.par_iter()
             .map(|&id| {
                 let values = sweep.values(id);
+                // The scenario of the run, its noise seeded from the draw.
                 let (kind, plant, scenario) =
-                    run_scenario(&values).with_context(|| format!("run {id}"))?;
+                    sweep.scenario(id).with_context(|| format!("run {id}"))?;
                 let o = evaluate(kind, fmu, &scenario, plant, true, &mut |_| {})
                     .with_context(|| format!("run {id}"))?;
                 if let Some(p) = progress {

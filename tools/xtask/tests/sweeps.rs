@@ -164,3 +164,32 @@ fn a_misspelled_controller_in_a_sweep_file_is_an_error_when_the_file_is_read() {
         "{e}"
     );
 }
+
+#[test]
+fn every_draw_has_its_own_noise_and_every_controller_of_a_draw_the_same() {
+    // Nothing is drawn but the noise: the runs of two draws differ only by it.
+    let text = "runs = 3\nseed = 4\n[parameters]\ncontroller = [\"lqr\", \"lqr-dob\"]\nnoise_x1 = 0.01\nnoise_x2 = 0.1\nstop_time = 2.0\n";
+    let sw = Sweep::parse(text).unwrap();
+    let seeds: Vec<u64> = (0..sw.len())
+        .map(|i| sw.scenario(i).unwrap().2.measurement.seed)
+        .collect();
+    assert_eq!(seeds[0], seeds[1], "the two controllers of draw 0");
+    assert_ne!(seeds[0], seeds[2], "draws 0 and 1");
+    let ids: Vec<usize> = (0..sw.len()).collect();
+    let runs = prnn_cosim::sweep::run_ids(&sw, &ids, None, Some(1), None).unwrap();
+    let again = prnn_cosim::sweep::run_ids(&sw, &ids, None, Some(2), None).unwrap();
+    let effort: Vec<f64> = runs.iter().map(|(_, o)| o.integral_u2).collect();
+    assert_ne!(
+        effort[0], effort[2],
+        "lqr's runs of draws 0 and 1 saw the same noise"
+    );
+    assert_ne!(effort[2], effort[4]);
+    for (a, b) in runs.iter().zip(&again) {
+        // Debug text: NaN figures (no RMS after 5 s in a 2 s run) compare equal as text.
+        assert_eq!(
+            format!("{:?}", a.1),
+            format!("{:?}", b.1),
+            "a run depends on the threads"
+        );
+    }
+}
