@@ -204,14 +204,6 @@ impl ControllerKind {
             _ => None,
         }
     }
-
-    /// Whether it adapts its model.
-    pub fn adaptive(self) -> bool {
-        matches!(
-            self,
-            Self::PrnnAbc | Self::PrnnAbcRobust | Self::PrnnAbcPaperRls
-        )
-    }
 }
 
 impl std::fmt::Display for ControllerKind {

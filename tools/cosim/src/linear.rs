@@ -1,6 +1,5 @@
 //! The linearised pole subsystem and the linear-quadratic machinery of the `lqr` and `mpc`
-//! baselines: exact zero-order-hold discretisation, the discrete algebraic Riccati equation and
-//! the finite-horizon Riccati recursion.
+//! baselines: exact zero-order-hold discretisation and the discrete algebraic Riccati equation.
 //!
 //! The baselines regulate the same two states as PRNN-ABC, the angle error and its rate; the cart
 //! is left free, as in the paper (ERRATA B.9). Linearising eq. 1-3 at the upright
@@ -124,22 +123,4 @@ pub fn dare(d: &Discrete, w: &Weights) -> (Matrix2<f64>, RowVector2<f64>) {
         }
     }
     (p, k)
-}
-
-/// The first gain `K_0` of the finite-horizon problem with `n` stages and terminal cost `p_n`,
-/// by the backward Riccati recursion.
-pub fn finite_horizon_gain(
-    d: &Discrete,
-    w: &Weights,
-    p_n: &Matrix2<f64>,
-    n: usize,
-) -> RowVector2<f64> {
-    let mut p = *p_n;
-    let mut k = RowVector2::zeros();
-    for _ in 0..n {
-        let (k_next, p_next) = riccati_step(d, w, &p);
-        k = k_next;
-        p = p_next;
-    }
-    k
 }
