@@ -158,21 +158,31 @@ class Estimator:
     2 (robust: theta1 frozen, theta2 and theta3 projected onto their boxes, trace of M at most its
     initial value), 3 (robust plus the disturbance d as a fourth parameter with regressor
     1 - 3/4 theta1 cos^2 x1 and a random walk of variance rate q: M_dd += q h before each update)
-    or 4 (the disturbance of mode 3 alone: theta held at the model, trace of M at most p0).
+    or 4 (the disturbance of mode 3 alone: theta held at the model, trace of M at most p0),
+    or 5 (informed: theta2, theta3 from a Kalman filter of [theta2, theta3, d_i] with the prior
+    N(theta0, (rho theta0)^2) for the parameters and N(0, p0) for d_i, measurement variance
+    sigma^2, a random walk of d_i with variance rate q_i, and a jump test that raises the variance
+    of d_i by (e^2 - S) / pi_d^2, at most to p0, when e^2 > kappa^2 S; then the mode-4 update of d
+    at the new theta).
 
-    The state is z = [theta1, theta2, theta3, d] with covariance M (4x4)."""
+    The state is z = [theta1, theta2, theta3, d] with covariance M (4x4); mode 5 also has the
+    identification filter's w = [theta2, theta3, d_i] with covariance W (3x3)."""
 
     def __init__(self, mode, theta0, p0=100.0, mu=1.0, q=1.0, g=9.8, box2=(0.1, 20.0),
-                 box3=(0.01, 100.0)):
+                 box3=(0.01, 100.0), sigma=0.1, rho=0.5, q_i=0.01, kappa=4.0):
         self.mode, self.mu, self.q, self.g = mode, mu, q, g
         self.box2, self.box3 = box2, box3
+        self.p0, self.sigma, self.q_i, self.kappa = p0, sigma, q_i, kappa
         self.z = np.array([theta0[0], theta0[1], theta0[2], 0.0])
         adapted = {0: [0, 0, 0, 0], 1: [1, 1, 1, 0], 2: [0, 1, 1, 0], 3: [0, 1, 1, 1],
-                   4: [0, 0, 0, 1]}[mode]
+                   4: [0, 0, 0, 1], 5: [0, 0, 0, 1]}[mode]
         self.M = np.diag(np.array(adapted, dtype=float) * p0)
         self.max_trace = np.trace(self.M)
+        self.d_i = 0.0
+        self.W = np.diag([(rho * theta0[1]) ** 2, (rho * theta0[2]) ** 2, p0])
         self.prev = None
         self.capped = 0  # updates at which the trace bound acted
+        self.jumps = 0  # updates at which the jump test raised the variance of d_i
 
     def sample(self, x1, x2, x2_dot, u, h, measured):
         """Feeds the sample at a communication point: the state (x1, x2), the measured
@@ -189,18 +199,39 @@ class Estimator:
             self._update(y, rls_regressor(y, rx1, rx2, pu, self.g), rx1, ph)
         self.prev = (x1, x2, u, h)
 
+    def _identify(self, y, pi, pi_d, h):
+        phi = np.array([pi[1], pi[2], pi_d])
+        e = y - pi @ self.z[:3] - pi_d * self.d_i
+        W = self.W.copy()
+        W[2, 2] += self.q_i * h
+        S = self.sigma ** 2 + phi @ W @ phi
+        if e * e > self.kappa ** 2 * S:
+            raised = min(W[2, 2] + (e * e - S) / pi_d ** 2, self.p0)
+            if raised > W[2, 2]:
+                W[2, 2] = raised
+                S = self.sigma ** 2 + phi @ W @ phi
+                self.jumps += 1
+        gain = W @ phi / S
+        w = np.array([self.z[1], self.z[2], self.d_i]) + gain * e
+        self.W = W - np.outer(gain, phi @ W)
+        self.z[1] = min(max(w[0], self.box2[0]), self.box2[1])
+        self.z[2] = min(max(w[1], self.box3[0]), self.box3[1])
+        self.d_i = w[2]
+
     def _update(self, y, pi, x1, h):
         if self.mode == 0:
             return
         phi = np.append(pi, 1.0 - 0.75 * self.z[0] * cos(x1) ** 2)
+        if self.mode == 5:
+            self._identify(y, pi, phi[3], h)
         M = self.M.copy()
-        if self.mode in (3, 4):
+        if self.mode in (3, 4, 5):
             M[3, 3] += self.q * h
         e = y - phi @ self.z
         gain = M @ phi / (self.mu + phi @ M @ phi)
         z = self.z + gain * e
         M = (M - np.outer(gain, phi @ M)) / self.mu
-        if self.mode in (2, 3):
+        if self.mode in (2, 3, 5):
             z[1] = min(max(z[1], self.box2[0]), self.box2[1])
             z[2] = min(max(z[2], self.box3[0]), self.box3[1])
         if self.mode >= 2:

@@ -126,14 +126,14 @@ def test_every_parameter_accepts_its_declared_min_and_max_and_nothing_beyond(mak
 def test_invalid_integer_parameter_is_rejected(make_slave, vr):
     logged = make_slave()
     msg = expect_error(logged, lambda: logged.slave.setInteger([vr["rls_mode"]], [7]), "rls_mode")
-    assert "must be one of 0 (off), 1 (paper), 2 (robust), 3 (disturbance), 4 (disturbance_only)" in msg
+    assert "must be one of 0 (off), 1 (paper), 2 (robust), 3 (disturbance), 4 (disturbance_only), 5 (informed)" in msg
 
 
 def test_modes_are_enumerations_with_named_items_set_through_the_integer_setter(make_slave, md, vr):
     types = {t.name: t for t in md.typeDefinitions}
     by_name = {v.name: v for v in md.modelVariables}
     for name, type_name, items in [
-        ("rls_mode", "RlsMode", ["off", "paper", "robust", "disturbance", "disturbance_only"]),
+        ("rls_mode", "RlsMode", ["off", "paper", "robust", "disturbance", "disturbance_only", "informed"]),
         ("acceleration_source", "AccelerationSource", ["finite_difference", "measured"]),
         ("phi_start", "PhiStart", ["zero", "warm"]),
     ]:

@@ -20,7 +20,7 @@ def theta_of(m_c, m, l):
     return np.array([m / (m_c + m), 1.0 / l, 1.0 / (l * (m_c + m))])
 
 
-CASES = [(mode, source, 1.0) for mode in [0, 1, 2, 3, 4] for source in [0, 1]]
+CASES = [(mode, source, 1.0) for mode in [0, 1, 2, 3, 4, 5] for source in [0, 1]]
 # With forgetting the covariance grows in the directions without excitation, so the trace bound
 # of the projecting modes acts.
 CASES += [(2, 0, 0.98), (3, 0, 0.995), (3, 1, 0.995)]
@@ -54,6 +54,9 @@ def test_estimates_match_the_reference_estimator_at_every_step(make_slave, vr, m
         moved = max(moved, np.max(np.abs(np.array(fmu_z) - z0)))
         est.sample(state[0], state[1], x2_dot, u, H, measured=source == 1)
         d = 0.5 if t >= 1.0 else 0.1 * math.sin(2 * t)
+        if mode == 5 and t >= 2.0:
+            # Once the parameters are known, a step the jump test must see.
+            d = 2.5
         state = ref.rk4(state, u, d, H)
         u_prev, d_prev = u, d
         s.doStep(currentCommunicationPoint=t, communicationStepSize=H)
@@ -64,15 +67,23 @@ def test_estimates_match_the_reference_estimator_at_every_step(make_slave, vr, m
         assert moved > 1e-2
     if mu < 1.0:
         assert est.capped > 0
+    # A step of d passes the informed mode's jump test.
+    if mode == 5:
+        assert est.jumps > 0
 
 
-def test_the_disturbance_mode_estimates_a_constant_disturbance(make_slave, vr):
-    """d_hat of the default mode (3) follows a constant d with the exact model, in rad/s^2."""
+@pytest.mark.parametrize("mode", [None, 3, 4])
+def test_the_disturbance_modes_estimate_a_constant_disturbance(make_slave, vr, mode):
+    """d_hat of the default mode (5, informed) and of modes 3 and 4 follows a constant d with the
+    exact model, in rad/s^2."""
     s = make_slave().slave
     s.setupExperiment(startTime=0.0)
     s.enterInitializationMode()
-    (mode,) = s.getInteger([vr["rls_mode"]])
-    assert mode == 3
+    if mode is None:
+        (default,) = s.getInteger([vr["rls_mode"]])
+        assert default == 5
+    else:
+        s.setInteger([vr["rls_mode"]], [mode])
     s.exitInitializationMode()
     state = np.array([0.0, 0.0, 0.0, 0.0])
     in_vrs = [vr[n] for n in ["x1", "x2", "x1d", "x1d_dot", "x1d_ddot"]]

@@ -14,6 +14,7 @@
 pub mod backstepping;
 pub mod controller;
 pub mod error;
+pub mod identification;
 pub mod limits;
 pub mod math;
 pub mod model;

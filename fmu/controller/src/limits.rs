@@ -67,3 +67,13 @@ pub const THETA3_MIN: Limit = limit("theta3_min", 1e-12, 1e12);
 pub const THETA3_MAX: Limit = limit("theta3_max", 1e-12, 1e12);
 /// Random-walk drift rate `q` of the disturbance estimate in 1/s (disturbance mode).
 pub const RLS_DISTURBANCE_DRIFT: Limit = limit("rls_disturbance_drift", 0.0, 1e12);
+/// Standard deviation of the acceleration sample's noise in rad/s^2 (informed mode).
+pub const RLS_NOISE: Limit = limit("rls_noise", 1e-9, 1e6);
+/// Relative standard deviation of the parameters' prior around the model (informed mode,
+/// dimensionless).
+pub const RLS_PRIOR_SPREAD: Limit = limit("rls_prior_spread", 1e-9, 1e6);
+/// Random-walk drift rate of the identification filter's disturbance in (rad/s^2)^2/s
+/// (informed mode).
+pub const RLS_IDENTIFICATION_DRIFT: Limit = limit("rls_identification_drift", 0.0, 1e12);
+/// Jump threshold of the informed mode in predicted standard deviations (dimensionless).
+pub const RLS_JUMP_THRESHOLD: Limit = limit("rls_jump_threshold", 1.0, 1e6);

@@ -45,10 +45,54 @@
 //! about `sqrt(h / q)`, while `theta2`, `theta3` keep converging. Then the update above runs on the
 //! extended vectors, with the projection and the trace bound of the robust mode (initial trace
 //! `3 p0`).
+//!
+//! # The informed mode (beyond the paper)
+//! The disturbance mode moves `theta2`, `theta3` wherever its covariance lets an innovation go.
+//! Its covariance starts at `p0 = 100` for every estimate, so an innovation that a change of `d`
+//! explains as well as a change of the parameters (a step in `d`, a constant `d` without
+//! excitation, sensor noise) is blamed mostly on the parameters, which then stay wrong: the
+//! data never held information about them. The informed mode separates what the data inform
+//! from what they cannot, with two filters.
+//!
+//! *The identification filter* is a Kalman filter for `w = [theta2, theta3, d_i]` (`theta1`
+//! fixed as in the robust mode) with the regression above, `y = Pi^T theta + pi_d d_i + v`:
+//!
+//! - a prior: `theta ~ N(theta0, diag((rho theta0_2)^2, (rho theta0_3)^2))`, the model with a
+//!   relative spread `rho` ([`RlsParams::prior_spread`]), and `d_i ~ N(0, p0)`. The parameters are
+//!   constants, so their covariance never grows: an estimate moves only as far as the data
+//!   inform it, and in a direction the regressor never excites it stays at the prior (the
+//!   regularised, Bayesian form of RLS; Ljung, *System Identification*, 2nd ed., 1999, sec.
+//!   11.2; it is what stabilised forgetting converges to without forgetting, Kulhavy and Zarrop,
+//!   *Int. J. Control* 58, 1993);
+//! - the measurement noise `v ~ N(0, sigma^2)` with `sigma` the sd of the acceleration sample
+//!   ([`RlsParams::noise`], rad/s^2), which weighs every sample against the prior;
+//! - `d_i` a slow random walk, its variance growing by `q_i h` per sample (`q_i` =
+//!   [`RlsParams::identification_drift`], (rad/s^2)^2/s), so the parameters are identified from
+//!   the regressor's variation over the time `sqrt(h sigma^2 / q_i)` (a second at the defaults
+//!   and 1 ms, against 32 ms in the disturbance mode);
+//! - a jump test on the innovation (Willsky and Jones, *IEEE TAC* 21, 1976; the covariance
+//!   resetting of Goodwin and Sin, *Adaptive Filtering, Prediction and Control*, 1984, sec.
+//!   3.3): when `e^2 > kappa^2 S`, `S = sigma^2 + phi^T M phi` the innovation's predicted
+//!   variance and `kappa` = [`RlsParams::jump_threshold`], the filter is surprised, and a
+//!   surprise while the parameters are known is a change of `d`: the variance of `d_i` is raised
+//!   by `(e^2 - S) / pi_d^2` (at most to `p0`), which makes the innovation's variance `e^2` and
+//!   gives the step to `d_i`, not to the parameters.
+//!
+//! ```text
+//! M     <- M + q_i h e3 e3^T          (+ the jump's raise of M_33)
+//! S      = sigma^2 + phi^T M phi,     phi = [pi_2, pi_3, pi_d]
+//! w      = w + M phi e / S
+//! M      = M - M phi phi^T M / S
+//! ```
+//!
+//! followed by the box projection of the robust mode. *The law's disturbance estimate* `d-hat`
+//! is the disturbance-only update ([`RlsMode::DisturbanceOnly`]: random walk `q`, `p0`, trace
+//! bound `p0`) run after it, at the identified `theta`, so the law keeps the fast disturbance
+//! estimate of the disturbance mode while the parameters come from the slow, informed filter.
 
 use crate::error::ParamError;
 use crate::model::Theta;
-use nalgebra::{Matrix4, Vector3, Vector4};
+use nalgebra::{Matrix3, Matrix4, Vector3, Vector4};
 
 /// Which estimator runs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -61,19 +105,24 @@ pub enum RlsMode {
     /// `theta1` fixed, box projection, bounded covariance.
     Robust = 2,
     /// As [`RlsMode::Robust`], plus a random-walk estimate of the lumped disturbance `d` that the
-    /// law adds to `A-hat` (beyond the paper; see the module documentation). The default.
-    #[default]
+    /// law adds to `A-hat` (beyond the paper; see the module documentation).
     Disturbance = 3,
     /// The disturbance estimate of [`RlsMode::Disturbance`] alone, with the parameters held at
     /// the model: the same random walk, `q` and `p0`, the same regressor `pi_d`; only `d-hat`
     /// adapts (beyond the paper). It is the disturbance observer every controller can use (see
     /// [`crate::observer::DisturbanceObserver`]).
     DisturbanceOnly = 4,
+    /// The parameters from a Kalman filter with a prior at the model, a slow disturbance and a
+    /// jump test, so that they move only as far as the data inform them; the law's `d-hat` from
+    /// the disturbance-only update at those parameters (beyond the paper; see the module
+    /// documentation). The default.
+    #[default]
+    Informed = 5,
 }
 
 impl RlsMode {
     /// The mode for its integer code (0 off, 1 paper, 2 robust, 3 disturbance, 4 disturbance
-    /// only).
+    /// only, 5 informed).
     pub fn from_code(code: i32) -> Option<Self> {
         match code {
             0 => Some(Self::Off),
@@ -81,27 +130,31 @@ impl RlsMode {
             2 => Some(Self::Robust),
             3 => Some(Self::Disturbance),
             4 => Some(Self::DisturbanceOnly),
+            5 => Some(Self::Informed),
             _ => None,
         }
     }
 
-    /// Whether `theta1` is fixed and `theta2`, `theta3` are projected onto their box (the robust
-    /// and the disturbance mode).
+    /// Whether `theta1` is fixed and `theta2`, `theta3` are projected onto their box (the robust,
+    /// the disturbance and the informed mode).
     pub fn projects(self) -> bool {
-        matches!(self, Self::Robust | Self::Disturbance)
+        matches!(self, Self::Robust | Self::Disturbance | Self::Informed)
     }
 
-    /// Whether `d-hat` is estimated (the disturbance modes).
+    /// Whether `d-hat` is estimated (the disturbance modes and the informed mode).
     pub fn estimates_disturbance(self) -> bool {
-        matches!(self, Self::Disturbance | Self::DisturbanceOnly)
+        matches!(
+            self,
+            Self::Disturbance | Self::DisturbanceOnly | Self::Informed
+        )
     }
 
     /// Whether the trace of the covariance is held at or below its initial value (every mode
-    /// but the paper's and off).
+    /// but the paper's and off; in the informed mode the covariance of the law's `d-hat`).
     pub fn bounds_covariance(self) -> bool {
         matches!(
             self,
-            Self::Robust | Self::Disturbance | Self::DisturbanceOnly
+            Self::Robust | Self::Disturbance | Self::DisturbanceOnly | Self::Informed
         )
     }
 }
@@ -127,6 +180,21 @@ pub struct RlsParams {
     /// that lets `d-hat` follow a changing disturbance with a time constant of about
     /// `sqrt(h / q)`; 0 models a constant `d`.
     pub disturbance_drift: f64,
+    /// Standard deviation `sigma` of the acceleration sample's noise in rad/s^2 (informed mode):
+    /// how much one sample weighs against the prior, and the scale of the jump test. Set it to
+    /// the sensor's; too low a value lets the parameters follow the noise, too high a value
+    /// hides steps of `d` from the jump test.
+    pub noise: f64,
+    /// Relative standard deviation `rho` of the prior of `theta2`, `theta3` around the model
+    /// (informed mode, dimensionless): 0.5 says the model may be about half off.
+    pub prior_spread: f64,
+    /// Growth rate `q_i` of the variance of the identification filter's disturbance in
+    /// (rad/s^2)^2/s (informed mode): the slower `d_i` may drift, the more of the regressor's
+    /// slow variation identifies the parameters.
+    pub identification_drift: f64,
+    /// Jump threshold `kappa` of the informed mode (dimensionless): an innovation beyond
+    /// `kappa` predicted standard deviations is taken for a change of `d`.
+    pub jump_threshold: f64,
 }
 
 /// The default [`RlsParams::disturbance_drift`] in 1/s.
@@ -135,7 +203,7 @@ pub const DEFAULT_DISTURBANCE_DRIFT: f64 = 1.0;
 impl Default for RlsParams {
     fn default() -> Self {
         Self {
-            mode: RlsMode::Disturbance,
+            mode: RlsMode::Informed,
             forgetting: 1.0,
             p0: 100.0,
             // l between 5 cm and 10 m.
@@ -145,18 +213,27 @@ impl Default for RlsParams {
             theta3_min: 0.01,
             theta3_max: 100.0,
             disturbance_drift: DEFAULT_DISTURBANCE_DRIFT,
+            noise: 0.1,
+            prior_spread: 0.5,
+            identification_drift: 0.01,
+            jump_threshold: 4.0,
         }
     }
 }
 
 impl RlsParams {
     /// Checks the settings against [`crate::limits`] (`forgetting` in [0.5, 1], `p0` and the box
-    /// bounds in [1e-12, 1e12], `disturbance_drift` in [0, 1e12] 1/s) and that each box has
-    /// `min < max`; `was_set(name)` tells which parameter to blame when the two bounds of a box
-    /// cross.
+    /// bounds in [1e-12, 1e12], `disturbance_drift` in [0, 1e12] 1/s, the informed mode's
+    /// `noise`, `prior_spread`, `identification_drift` and `jump_threshold` in their ranges) and
+    /// that each box has `min < max`; `was_set(name)` tells which parameter to blame when the two
+    /// bounds of a box cross.
     pub fn validate(&self, was_set: &dyn Fn(&str) -> bool) -> Result<(), ParamError> {
         use crate::limits::*;
         RLS_DISTURBANCE_DRIFT.check(self.disturbance_drift)?;
+        RLS_NOISE.check(self.noise)?;
+        RLS_PRIOR_SPREAD.check(self.prior_spread)?;
+        RLS_IDENTIFICATION_DRIFT.check(self.identification_drift)?;
+        RLS_JUMP_THRESHOLD.check(self.jump_threshold)?;
         RLS_FORGETTING.check(self.forgetting)?;
         RLS_P0.check(self.p0)?;
         for (lo_limit, lo, hi_limit, hi) in [
@@ -206,6 +283,16 @@ pub fn disturbance_regressor_at(theta1: f64, c: f64) -> f64 {
     1.0 - 0.75 * theta1 * c * c
 }
 
+/// The state of the informed mode's identification filter beyond `theta`: its own disturbance
+/// estimate and the covariance of `[theta2, theta3, d_i]`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Identification {
+    /// The filter's disturbance estimate `d_i` in rad/s^2 (not the law's `d-hat`).
+    pub d: f64,
+    /// Covariance (3x3, symmetric) of `[theta2, theta3, d_i]`; zero outside the informed mode.
+    pub cov: Matrix3<f64>,
+}
+
 /// The estimator's state: estimates and covariance.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Rls {
@@ -216,8 +303,11 @@ pub struct Rls {
     /// Current disturbance estimate `d-hat` in rad/s^2 (0 outside the disturbance mode).
     pub d_hat: f64,
     /// Current covariance `M` (4x4, symmetric) of `[theta-hat; d-hat]`; the rows and columns of
-    /// the parameters that are not adapted are zero.
+    /// the parameters that are not adapted are zero. In the informed mode only `d-hat` is
+    /// adapted here; the parameters' covariance is [`Identification::cov`].
     pub cov: Matrix4<f64>,
+    /// The identification filter of the informed mode.
+    pub ident: Identification,
 }
 
 impl Rls {
@@ -229,13 +319,27 @@ impl Rls {
             RlsMode::Paper => [1.0, 1.0, 1.0, 0.0],
             RlsMode::Robust => [0.0, 1.0, 1.0, 0.0],
             RlsMode::Disturbance => [0.0, 1.0, 1.0, 1.0],
-            RlsMode::DisturbanceOnly => [0.0, 0.0, 0.0, 1.0],
+            RlsMode::DisturbanceOnly | RlsMode::Informed => [0.0, 0.0, 0.0, 1.0],
+        };
+        let ident_cov = if params.mode == RlsMode::Informed {
+            let spread = |v: f64| (params.prior_spread * v) * (params.prior_spread * v);
+            Matrix3::from_diagonal(&Vector3::new(
+                spread(theta0[1]),
+                spread(theta0[2]),
+                params.p0,
+            ))
+        } else {
+            Matrix3::zeros()
         };
         Self {
             params,
             theta: theta0,
             d_hat: 0.0,
             cov: Matrix4::from_diagonal(&(Vector4::from(adapted) * params.p0)),
+            ident: Identification {
+                d: 0.0,
+                cov: ident_cov,
+            },
         }
     }
 
@@ -243,7 +347,7 @@ impl Rls {
     fn max_trace(&self) -> f64 {
         match self.params.mode {
             RlsMode::Disturbance => 3.0 * self.params.p0,
-            RlsMode::DisturbanceOnly => self.params.p0,
+            RlsMode::DisturbanceOnly | RlsMode::Informed => self.params.p0,
             _ => 2.0 * self.params.p0,
         }
     }
@@ -276,8 +380,54 @@ impl Rls {
             RlsMode::Robust => self.update_block([1, 2], pi, pi_d, error, h),
             RlsMode::Disturbance => self.update_block([1, 2, 3], pi, pi_d, error, h),
             RlsMode::DisturbanceOnly => self.update_block([3], pi, pi_d, error, h),
+            RlsMode::Informed => {
+                self.identify(y, pi, pi_d, h);
+                // The law's d-hat at the parameters just identified.
+                let at_theta = y - pi.dot(&self.theta) - pi_d * self.d_hat;
+                if at_theta.is_finite() {
+                    self.update_block([3], pi, pi_d, at_theta, h);
+                }
+            }
         }
         error
+    }
+
+    /// The identification filter of the informed mode (see the module documentation): one
+    /// Kalman update of `[theta2, theta3, d_i]` with the jump test, then the box projection.
+    /// Non-finite results leave it unchanged.
+    fn identify(&mut self, y: f64, pi: &Vector3<f64>, pi_d: f64, h: f64) {
+        let p = &self.params;
+        let error = y - pi.dot(&self.theta) - pi_d * self.ident.d;
+        let phi = Vector3::new(pi[1], pi[2], pi_d);
+        let r = p.noise * p.noise;
+        let mut prior = self.ident.cov;
+        prior[(2, 2)] += p.identification_drift * h;
+        let mut m_phi = prior * phi;
+        let mut s = r + phi.dot(&m_phi);
+        let surprise = error * error;
+        if surprise > p.jump_threshold * p.jump_threshold * s && pi_d != 0.0 {
+            let raised = (prior[(2, 2)] + (surprise - s) / (pi_d * pi_d)).min(p.p0);
+            if raised > prior[(2, 2)] {
+                prior[(2, 2)] = raised;
+                m_phi = prior * phi;
+                s = r + phi.dot(&m_phi);
+            }
+        }
+        if !(s.is_finite() && s > 0.0) {
+            return;
+        }
+        let gain = m_phi / s;
+        let mut theta = self.theta;
+        theta[1] = (theta[1] + gain[0] * error).clamp(p.theta2_min, p.theta2_max);
+        theta[2] = (theta[2] + gain[1] * error).clamp(p.theta3_min, p.theta3_max);
+        let d = self.ident.d + gain[2] * error;
+        let cov = prior - gain * m_phi.transpose();
+        let cov = 0.5 * (cov + cov.transpose());
+        if theta.iter().all(|v| v.is_finite()) && d.is_finite() && cov.iter().all(|v| v.is_finite())
+        {
+            self.theta = theta;
+            self.ident = Identification { d, cov };
+        }
     }
 
     /// The update of [`Rls::update_at`] on the adapted indices `idx`, for prediction `error`.
@@ -415,6 +565,97 @@ mod full_update {
             }
             error
         }
+    }
+
+    /// `n` samples of 1 ms at the constant state `x1 = 0.05` rad, `x2 = 0`, `u = 1` N of a
+    /// plant with parameters `theta` and a constant disturbance `d` (rad/s^2): the regressor
+    /// never changes, so the data inform one direction only.
+    fn constant_samples(rls: &mut Rls, theta: &Theta, d: f64, n: usize) {
+        let (s, c) = (0.05f64.sin(), 0.05f64.cos());
+        let pi_d = disturbance_regressor_at(theta[0], c);
+        for _ in 0..n {
+            let pi = regressor_at(0.0, s, c, 0.0, 1.0, 9.8);
+            // y (1 - 3/4 theta1 c^2) = pi2 theta2 + pi3 theta3 + pi_d d, pi_d = that factor.
+            let y = (pi[1] * theta[1] + pi[2] * theta[2]) / pi_d + d;
+            let pi = regressor_at(y, s, c, 0.0, 1.0, 9.8);
+            rls.update_at(y, &pi, c, 1e-3);
+        }
+    }
+
+    #[test]
+    fn without_excitation_the_informed_mode_keeps_the_prior_and_gives_the_rest_to_d() {
+        let theta0 = Theta::new(0.1 / 1.1, 2.0, 1.0 / (0.5 * 1.1));
+        let relative = |rls: &Rls| [1, 2].map(|i| ((rls.theta[i] - theta0[i]) / theta0[i]).abs());
+        let mut informed = Rls::new(RlsParams::default(), theta0);
+        let mut mode3 = Rls::new(
+            RlsParams {
+                mode: RlsMode::Disturbance,
+                ..RlsParams::default()
+            },
+            theta0,
+        );
+        // 10 s of a plant that the model matches but for a constant d = 0.7 rad/s^2.
+        for rls in [&mut informed, &mut mode3] {
+            constant_samples(rls, &theta0, 0.7, 10_000);
+        }
+        let moved = relative(&informed);
+        assert!(
+            moved[0] < 0.01 && moved[1] < 0.01,
+            "informed moved {moved:?}"
+        );
+        assert!(
+            (informed.d_hat - 0.7).abs() < 0.01,
+            "d-hat {}",
+            informed.d_hat
+        );
+        assert!(
+            (informed.ident.d - 0.7).abs() < 0.01,
+            "d_i {}",
+            informed.ident.d
+        );
+        // The disturbance mode explains most of d by the parameters.
+        let moved3 = relative(&mode3);
+        let (worst, worst3) = (moved[0].max(moved[1]), moved3[0].max(moved3[1]));
+        assert!(
+            worst3 > 0.1 && worst3 > 20.0 * worst,
+            "mode 3 moved {moved3:?}, informed {moved:?}"
+        );
+    }
+
+    #[test]
+    fn the_jump_test_gives_a_step_of_d_to_d_i_once_the_parameters_are_known() {
+        let theta0 = Theta::new(0.1 / 1.1, 2.0, 1.0 / (0.5 * 1.1));
+        let run = |jump_threshold: f64| {
+            let params = RlsParams {
+                jump_threshold,
+                ..RlsParams::default()
+            };
+            let mut rls = Rls::new(params, theta0);
+            // Excitation first: the parameters become known.
+            for k in 0..5_000 {
+                let t = f64::from(k) * 1e-3;
+                let x1 = 0.2 * (2.0 * t).sin() + 0.05 * (13.0 * t).sin();
+                let (s, c) = x1.sin_cos();
+                let u = 3.0 * (5.0 * t).cos();
+                let pi_d = disturbance_regressor_at(theta0[0], c);
+                let pi0 = regressor_at(0.0, s, c, 0.0, u, 9.8);
+                let y = (pi0[1] * theta0[1] + pi0[2] * theta0[2]) / pi_d;
+                rls.update_at(y, &regressor_at(y, s, c, 0.0, u, 9.8), c, 1e-3);
+            }
+            // Then a step of d = 2 rad/s^2 at a constant state.
+            constant_samples(&mut rls, &theta0, 2.0, 2_000);
+            [1, 2]
+                .map(|i| ((rls.theta[i] - theta0[i]) / theta0[i]).abs())
+                .into_iter()
+                .fold(0.0, f64::max)
+        };
+        let with = run(RlsParams::default().jump_threshold);
+        let without = run(1e6);
+        assert!(
+            with < 0.01,
+            "with the jump test the parameters moved {with}"
+        );
+        assert!(without > 5.0 * with, "without it {without}, with it {with}");
     }
 
     #[test]

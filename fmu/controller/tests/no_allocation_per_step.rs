@@ -41,6 +41,7 @@ fn controller_and_analytic_plant_steps_allocate_nothing() {
         RlsMode::Robust,
         RlsMode::Disturbance,
         RlsMode::DisturbanceOnly,
+        RlsMode::Informed,
     ] {
         let mut params = ControllerParams::default();
         params.rls.mode = mode;

@@ -64,6 +64,7 @@ fn outputs_stay_finite_and_force_bounded_for_any_finite_inputs() {
         RlsMode::Robust,
         RlsMode::Disturbance,
         RlsMode::DisturbanceOnly,
+        RlsMode::Informed,
     ] {
         for _ in 0..200 {
             let mut params = ControllerParams::default();

@@ -32,7 +32,7 @@ pub enum Access {
 /// The Integer parameters.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum IntParam {
-    /// `rls_mode`: 0 off, 1 paper, 2 robust, 3 disturbance, 4 disturbance only.
+    /// `rls_mode`: 0 off, 1 paper, 2 robust, 3 disturbance, 4 disturbance only, 5 informed.
     RlsMode,
     /// `acceleration_source`: 0 finite difference, 1 the input `x2_dot`.
     AccelerationSource,
@@ -97,6 +97,11 @@ pub static RLS_MODE: EnumType = EnumType {
             name: "disturbance_only",
             value: 4,
             description: "the disturbance estimate of mode disturbance alone, the parameters held at the model (beyond the paper)",
+        },
+        EnumItem {
+            name: "informed",
+            value: 5,
+            description: "the parameters from a Kalman filter with a prior at the model, a slow disturbance and a jump test, so they move only as far as the data inform them; the law's d_hat from the disturbance-only update at those parameters (beyond the paper; the default)",
         },
     ],
 };
@@ -184,7 +189,7 @@ const fn hi(l: Limit) -> Option<f64> {
 }
 
 /// The variable table of PrnnAbc.
-pub static VARIABLES: [Variable<Access>; 39] = [
+pub static VARIABLES: [Variable<Access>; 43] = [
     // Inputs, held over [t, t+h].
     var!("x1", 0, Real, Input, Continuous, Some("rad"), N, N, &[], Access::Input(|i| &mut i.x1),
         "Pole angle from upright, counter-clockwise positive (positive leans the top towards -x)"),
@@ -256,22 +261,31 @@ pub static VARIABLES: [Variable<Access>; 39] = [
     var!("theta3_max", 36, Real, Parameter, Fixed, Some("1/(kg.m)"), lo(limits::THETA3_MAX), hi(limits::THETA3_MAX), &[], Access::Param(|p| &mut p.rls.theta3_max),
         "Robust RLS: upper bound of the estimate of 1/(l (m_c + m))"),
     var!("rls_mode", 40, Enumeration(&RLS_MODE), Parameter, Fixed, None, N, N, &[], Access::IntParam(IntParam::RlsMode),
-        "Estimator: off, paper (all three parameters), robust (m/(m_c+m) fixed, projection, bounded covariance), disturbance (robust plus a random-walk estimate d_hat of the disturbance, added to A-hat by the law; beyond the paper), disturbance_only (that estimate alone, the parameters held)"),
+        "Estimator: off, paper (all three parameters), robust (m/(m_c+m) fixed, projection, bounded covariance), disturbance (robust plus a random-walk estimate d_hat of the disturbance, added to A-hat by the law; beyond the paper), disturbance_only (that estimate alone, the parameters held), informed (the default: the parameters from a Kalman filter with a prior at the model that moves them only as far as the data inform them, d_hat as in disturbance_only)"),
     var!("acceleration_source", 41, Enumeration(&ACCELERATION_SOURCE), Parameter, Fixed, None, N, N, &[], Access::IntParam(IntParam::AccelerationSource),
         "Acceleration for the RLS: finite difference of x2 over the actual step, or the measured input x2_dot"),
     var!("phi_start", 42, Enumeration(&PHI_START), Parameter, Fixed, None, N, N, &[], Access::IntParam(IntParam::PhiStart),
         "Initial network state: zero, or warm start at the equilibrium for the initial inputs"),
     var!("rls_disturbance_drift", 43, Real, Parameter, Fixed, Some("1/s"), lo(limits::RLS_DISTURBANCE_DRIFT), hi(limits::RLS_DISTURBANCE_DRIFT), &[], Access::Param(|p| &mut p.rls.disturbance_drift),
-        "Disturbance RLS (rls_mode = disturbance): growth rate q of the variance of d_hat per second; d_hat follows a changing disturbance with a time constant of about sqrt(h/q)"),
+        "Disturbance estimate d_hat (rls_mode = disturbance, disturbance_only, informed): growth rate q of the variance of d_hat per second; d_hat follows a changing disturbance with a time constant of about sqrt(h/q)"),
     var!("d_hat", 44, Real, Output, Continuous, Some("rad/s2"), N, N, &[], Access::Output(|o| o.d_hat),
-        "Estimate of the disturbance entering x2' (rls_mode = disturbance; 0 otherwise)"),
+        "Estimate of the disturbance entering x2' used by the law (rls_mode = disturbance, disturbance_only, informed; 0 otherwise)"),
     // The independent variable, served by the FMI layer.
     var!("time", 45, Real, Independent, Continuous, Some("s"), N, N, &[], Access::Time,
         "Simulation time: the communication point the FMU has reached"),
+    // The informed estimator's settings (appended, so the earlier value references keep theirs).
+    var!("rls_noise", 46, Real, Parameter, Fixed, Some("rad/s2"), lo(limits::RLS_NOISE), hi(limits::RLS_NOISE), &[], Access::Param(|p| &mut p.rls.noise),
+        "Informed estimator: standard deviation of the noise of the acceleration sample (set it to the sensor's; it weighs each sample against the prior and scales the jump test)"),
+    var!("rls_prior_spread", 47, Real, Parameter, Fixed, Some("1"), lo(limits::RLS_PRIOR_SPREAD), hi(limits::RLS_PRIOR_SPREAD), &[], Access::Param(|p| &mut p.rls.prior_spread),
+        "Informed estimator: relative standard deviation of the prior of 1/l and 1/(l (m_c + m)) around the model"),
+    var!("rls_identification_drift", 48, Real, Parameter, Fixed, Some("rad2/s5"), lo(limits::RLS_IDENTIFICATION_DRIFT), hi(limits::RLS_IDENTIFICATION_DRIFT), &[], Access::Param(|p| &mut p.rls.identification_drift),
+        "Informed estimator: growth rate of the variance of the identification filter's disturbance, in (rad/s2)^2 per second"),
+    var!("rls_jump_threshold", 49, Real, Parameter, Fixed, Some("1"), lo(limits::RLS_JUMP_THRESHOLD), hi(limits::RLS_JUMP_THRESHOLD), &[], Access::Param(|p| &mut p.rls.jump_threshold),
+        "Informed estimator: an innovation beyond this many predicted standard deviations is taken for a change of the disturbance"),
 ];
 
 /// The units used by [`VARIABLES`].
-pub static UNITS: [UnitDef; 13] = [
+pub static UNITS: [UnitDef; 14] = [
     UnitDef {
         name: "s",
         kg: 0,
@@ -357,6 +371,13 @@ pub static UNITS: [UnitDef; 13] = [
         rad: 0,
     },
     UnitDef {
+        name: "rad2/s5",
+        kg: 0,
+        m: 0,
+        s: -5,
+        rad: 2,
+    },
+    UnitDef {
         name: "rad2/(N2.s4)",
         kg: -2,
         m: -2,
@@ -403,7 +424,7 @@ impl PrnnAbcModel {
 }
 
 /// The state format written by [`CoSimModel::serialize`]; bump on any change of layout.
-const STATE_LAYOUT_VERSION: u32 = 2;
+const STATE_LAYOUT_VERSION: u32 = 3;
 
 static STATICS: StaticsCell = StaticsCell::new();
 
@@ -544,6 +565,8 @@ impl CoSimModel for PrnnAbcModel {
             c.rls.theta.iter().for_each(|&v| w.f64(v));
             w.f64(c.rls.d_hat);
             c.rls.cov.iter().for_each(|&v| w.f64(v));
+            w.f64(c.rls.ident.d);
+            c.rls.ident.cov.iter().for_each(|&v| w.f64(v));
             w.bool(c.previous.is_some());
             if let Some(s) = c.previous {
                 [s.x1, s.x2, s.u, s.h].into_iter().for_each(|v| w.f64(v));
@@ -583,6 +606,8 @@ impl CoSimModel for PrnnAbcModel {
                 .iter_mut()
                 .chain(std::iter::once(&mut rls.d_hat))
                 .chain(rls.cov.iter_mut())
+                .chain(std::iter::once(&mut rls.ident.d))
+                .chain(rls.ident.cov.iter_mut())
             {
                 *v = finite(r.f64()?, "RLS state")?;
             }
