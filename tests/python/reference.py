@@ -169,7 +169,7 @@ class Estimator:
     identification filter's w = [theta2, theta3, d_i] with covariance W (3x3)."""
 
     def __init__(self, mode, theta0, p0=100.0, mu=1.0, q=1.0, g=9.8, box2=(0.1, 20.0),
-                 box3=(0.01, 100.0), sigma=0.1, rho=0.5, q_i=0.01, kappa=4.0):
+                 box3=(0.01, 100.0), sigma=0.01, rho=0.5, q_i=0.01, kappa=4.0):
         self.mode, self.mu, self.q, self.g = mode, mu, q, g
         self.box2, self.box3 = box2, box3
         self.p0, self.sigma, self.q_i, self.kappa = p0, sigma, q_i, kappa

@@ -71,6 +71,11 @@ target/release/prnn-cosim report --quick --out target/report-check --fmu target/
     > target/report-check.log 2>&1 || { tail -20 target/report-check.log; exit 1; }
 tail -1 target/report-check.log
 
+step "the estimator sweep into target/estimator-sweep-check (checked by tests/python/test_estimator_sweep.py)"
+target/release/prnn-cosim estimator-sweep --runs 1000 --out target/estimator-sweep-check \
+    > target/estimator-sweep-check.log 2>&1 || { tail -20 target/estimator-sweep-check.log; exit 1; }
+sed -n 3p target/estimator-sweep-check.log; sed -n 5p target/estimator-sweep-check.log
+
 step "firmware: the no_std core and the analytic plant on a Cortex-M4F (thumbv7em-none-eabihf; run in QEMU by tests/python/test_firmware.py)"
 # Debian's rustc-web builds core for the target from rust-web-src (-Zbuild-std, unstable: hence
 # RUSTC_BOOTSTRAP); Debian's ld.lld links it against cortex-m-rt's link.x.

@@ -412,8 +412,8 @@ impl DrawnDisturbance {
 /// `(1 + e)` times the plant's with `e` uniform in [-0.5, 0.5] on its own (so m/(m_c+m), which
 /// the estimators hold, is wrong too); a disturbance of one of four kinds with equal
 /// probability (none; constant, uniform in [-2, 2] rad/s^2; a step of that size at a time
-/// uniform in [2, 15] s; a sine of amplitude uniform in [0, 1] rad/s^2 and angular frequency
-/// in [0.5, 5] rad/s); in half the draws noise on the measured acceleration with a standard
+/// uniform in [2, 15] s; a sine of amplitude uniform in [0, A] rad/s^2, `A` the sweep's
+/// setting, and angular frequency in [0.5, 5] rad/s); in half the draws noise on the measured acceleration with a standard
 /// deviation uniform in [0.1, 0.5] rad/s^2, which the estimator uses and is told
 /// (`rls_noise`), in the others the finite difference; an initial angle uniform in
 /// [-0.3, 0.3] rad; tracking [`SLOW_SINE`] with a 10 N bound for 20 s.
@@ -437,15 +437,15 @@ pub const SWEEP_STOP_TIME: f64 = 20.0;
 
 impl SweepDraw {
     /// Draw `index` of the sweep with `seed` (a SplitMix64 stream per draw, so any draw can be
-    /// rerun alone).
-    pub fn new(seed: u64, index: u64) -> Self {
+    /// rerun alone), with sine disturbances of amplitude up to `sine_amplitude` rad/s^2.
+    pub fn new(seed: u64, index: u64, sine_amplitude: f64) -> Self {
         let mut g = SplitMix64(seed ^ index.wrapping_mul(0xd1b5_4a32_d192_ed03));
         let mut uniform = |lo: f64, hi: f64| lo + (hi - lo) * g.next();
         let model_errors = [uniform(-0.5, 0.5), uniform(-0.5, 0.5), uniform(-0.5, 0.5)];
         let kind = uniform(0.0, 4.0);
         let size = uniform(-2.0, 2.0);
         let time = uniform(2.0, 15.0);
-        let amplitude = uniform(0.0, 1.0);
+        let amplitude = uniform(0.0, sine_amplitude);
         let omega = uniform(0.5, 5.0);
         let disturbance = match kind as u32 {
             0 => DrawnDisturbance::None,
@@ -527,9 +527,10 @@ impl DrawRun {
     }
 }
 
-/// Runs `draw` with estimator `mode` on `plant`, which must start at
-/// [`SweepDraw::initial_state`] with the default parameters.
-pub fn run_draw(draw: &SweepDraw, mode: RlsMode, plant: &mut dyn Plant) -> DrawRun {
+/// Runs `draw` with the controller's `params` on `plant`, which must start at
+/// [`SweepDraw::initial_state`] with the default parameters (pass [`SweepDraw::params`] for the
+/// draw's own settings).
+pub fn run_draw(draw: &SweepDraw, params: ControllerParams, plant: &mut dyn Plant) -> DrawRun {
     let spec = Spec {
         reference: SLOW_SINE,
         disturbance: &|t| draw.disturbance.at(t),
@@ -542,7 +543,7 @@ pub fn run_draw(draw: &SweepDraw, mode: RlsMode, plant: &mut dyn Plant) -> DrawR
         },
     };
     DrawRun {
-        run: run_spec(&spec, draw.params(mode), plant),
+        run: run_spec(&spec, params, plant),
         prior_errors: draw.prior_errors(),
     }
 }

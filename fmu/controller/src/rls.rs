@@ -213,7 +213,7 @@ impl Default for RlsParams {
             theta3_min: 0.01,
             theta3_max: 100.0,
             disturbance_drift: DEFAULT_DISTURBANCE_DRIFT,
-            noise: 0.1,
+            noise: 0.01,
             prior_spread: 0.5,
             identification_drift: 0.01,
             jump_threshold: 4.0,

@@ -1,7 +1,8 @@
 //! Criterion benchmark of one control period (1 ms): the controller core against the same period
 //! through the FMI 2.0 and FMI 3.0 functions in process (the five inputs in one set call, `u` in
 //! one get call, one step). `cargo xtask bench` prints the same figures with ratios, and adds the
-//! packaged shared library through the importer.
+//! packaged shared library through the importer. A second group times the core's period with
+//! each adapting estimator.
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use fmi_export::fmi2::api as f2;
@@ -9,6 +10,7 @@ use fmi_export::fmi2::types::*;
 use fmi_export::fmi3::api as f3;
 use fmi_export::CoSimModel;
 use prnn_abc::backstepping::Reference;
+use prnn_abc::rls::RlsMode;
 use prnn_abc::{Controller, ControllerParams, Inputs};
 use prnn_abc_fmu::PrnnAbcModel as M;
 use std::ffi::CString;
@@ -132,5 +134,31 @@ fn period(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, period);
+/// The controller core's period with each estimator that adapts the parameters, the
+/// informed default against the disturbance RLS it replaced (the same inputs).
+fn estimators(c: &mut Criterion) {
+    let mut group = c.benchmark_group("controller core by estimator");
+    for (name, mode) in [
+        ("rls_mode 3 (disturbance)", RlsMode::Disturbance),
+        ("rls_mode 4 (disturbance only)", RlsMode::DisturbanceOnly),
+        ("rls_mode 5 (informed, the default)", RlsMode::Informed),
+    ] {
+        let mut params = ControllerParams::default();
+        params.rls.mode = mode;
+        let mut ctrl = Controller::new(params).unwrap();
+        ctrl.initialize(&inputs_at(0));
+        let mut k = 0u64;
+        group.bench_function(name, |b| {
+            b.iter(|| {
+                let i = inputs_at(k);
+                black_box(ctrl.outputs(&i).u);
+                ctrl.step(&i, 1e-3);
+                k += 1;
+            })
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, period, estimators);
 criterion_main!(benches);

@@ -1,5 +1,5 @@
 //! The master's user commands, shared by the `prnn-cosim` binary and `cargo xtask`: run,
-//! open-loop, ssp, demo, sweep, sweep-merge, report and bench.
+//! open-loop, ssp, demo, sweep, sweep-merge, estimator-sweep, report and bench.
 
 use crate::fmi_import::FmiVersion;
 use crate::scenario::{PlantKind, Scenario};
@@ -60,7 +60,8 @@ pub enum UserCommand {
         log: bool,
         /// Run this controller of the master instead of the FMU as the scenario sets it:
         /// prnn-abc-no-rls, exact-qp, saturated-backstepping, lqr, mpc, prnn-abc-dob,
-        /// exact-qp-dob, lqr-dob, mpc-dob, prnn-abc, prnn-abc-robust or prnn-abc-paper-rls (a CSV per plant with time, u, u_raw, x1d, d and
+        /// exact-qp-dob, lqr-dob, mpc-dob, prnn-abc, prnn-abc-disturbance-rls, prnn-abc-robust or
+        /// prnn-abc-paper-rls (a CSV per plant with time, u, u_raw, x1d, d and
         /// the plant's state, and the run's metrics printed; no PNG).
         #[arg(long)]
         controller: Option<crate::controllers::ControllerKind>,
@@ -186,6 +187,32 @@ pub enum UserCommand {
         /// section and file, not the figures to quote.
         #[arg(long)]
         quick: bool,
+    },
+    /// The estimator's robustness sweep: seeded draws of model error (m_c, m, l each within
+    /// +-50 % on its own), disturbance (none, constant, step or sine), sensor noise and initial
+    /// angle, tracking (pi/30) sin t for 20 s, each run in process with the disturbance RLS
+    /// (rls_mode 3) and the informed estimator (rls_mode 5, the default). Prints the share of
+    /// runs whose final estimates of 1/l and 1/(l (m_c + m)) are closer to the truth than the
+    /// controller's model, and writes DIR/runs.csv and DIR/summary.json.
+    EstimatorSweep {
+        /// Output folder.
+        #[arg(long, default_value = "out/estimator-sweep")]
+        out: PathBuf,
+        /// Number of draws (each run with both estimators).
+        #[arg(long, default_value_t = 1000)]
+        runs: usize,
+        /// Seed of the draws.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// The largest amplitude of a sine disturbance in rad/s^2.
+        #[arg(long, default_value_t = 0.2)]
+        sine_amplitude: f64,
+        /// The plant: analytic or rapier.
+        #[arg(long, default_value = "analytic")]
+        plant: PlantKind,
+        /// Worker threads (default: one per core).
+        #[arg(long)]
+        threads: Option<u32>,
     },
     /// Measures the cost of a control period piece by piece, the master's period against fmpy
     /// driving the same FMU, and optionally the wall time of a sweep.
@@ -476,6 +503,37 @@ pub fn execute(command: UserCommand, source: &dyn FmuSource) -> Result<()> {
             };
             let s = sweep::run(&sw, &out, &options)?;
             print_summary(&s, &out);
+            Ok(())
+        }
+        UserCommand::EstimatorSweep {
+            out,
+            runs,
+            seed,
+            sine_amplitude,
+            plant,
+            threads,
+        } => {
+            if runs == 0 {
+                bail!("--runs must be at least 1");
+            }
+            if !(sine_amplitude.is_finite() && sine_amplitude >= 0.0) {
+                bail!("--sine-amplitude must be a finite value >= 0, got {sine_amplitude}");
+            }
+            let options = crate::estimator_sweep::Options {
+                runs,
+                seed,
+                sine_amplitude,
+                plant,
+                threads: threads.map(|n| n as usize),
+                progress: true,
+            };
+            let s = crate::estimator_sweep::run(&options, &out)?;
+            crate::estimator_sweep::print(&s);
+            println!(
+                "wrote {} and {}",
+                out.join("runs.csv").display(),
+                out.join("summary.json").display()
+            );
             Ok(())
         }
         UserCommand::SweepMerge { dirs, out } => {

@@ -13,7 +13,8 @@
 //! | `exact-qp-dob` | + disturbance estimate | `exact-qp` with `A + d-hat` |
 //! | `lqr-dob` | + disturbance estimate | `lqr` with the feedforward `-d-hat / b` |
 //! | `mpc-dob` | + disturbance estimate | offset-free `mpc`: its prediction carries `d-hat` |
-//! | `prnn-abc` | + parameter adaptation | the FMU's default, the disturbance RLS (`rls_mode = 3`): `d-hat` and `theta2`, `theta3` |
+//! | `prnn-abc` | + parameter adaptation | the FMU's default, the informed estimator (`rls_mode = 5`): `theta2`, `theta3` identified with a prior at the model, `d-hat` as in `prnn-abc-dob` |
+//! | `prnn-abc-disturbance-rls` | + parameter adaptation | the FMU with the disturbance RLS (`rls_mode = 3`, the earlier default): `d-hat` and `theta2`, `theta3` in one RLS |
 //! | `prnn-abc-robust` | + parameter adaptation | the FMU with the robust estimator (`rls_mode = 2`), no `d-hat` |
 //! | `prnn-abc-paper-rls` | + parameter adaptation | the FMU with the paper's estimator (`rls_mode = 1`, eq. 36-40, ERRATA 14-16), no `d-hat` |
 //!
@@ -78,8 +79,10 @@ pub trait ControlLaw {
 /// The controllers the master can run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum ControllerKind {
-    /// The FMU with its default estimator (the disturbance RLS).
+    /// The FMU with its default estimator (the informed one).
     PrnnAbc,
+    /// The FMU with the disturbance RLS (the earlier default).
+    PrnnAbcDisturbanceRls,
     /// The FMU with the robust estimator.
     PrnnAbcRobust,
     /// The FMU with the paper's estimator.
@@ -135,7 +138,7 @@ impl Knowledge {
 
 impl ControllerKind {
     /// Every controller, in the report's order (by [`Knowledge`]).
-    pub const ALL: [ControllerKind; 12] = [
+    pub const ALL: [ControllerKind; 13] = [
         Self::PrnnAbcNoRls,
         Self::ExactQp,
         Self::SaturatedBackstepping,
@@ -146,6 +149,7 @@ impl ControllerKind {
         Self::LqrDob,
         Self::MpcDob,
         Self::PrnnAbc,
+        Self::PrnnAbcDisturbanceRls,
         Self::PrnnAbcRobust,
         Self::PrnnAbcPaperRls,
     ];
@@ -161,17 +165,24 @@ impl ControllerKind {
             Self::PrnnAbcDob | Self::ExactQpDob | Self::LqrDob | Self::MpcDob => {
                 Knowledge::DisturbanceEstimate
             }
-            Self::PrnnAbc | Self::PrnnAbcRobust | Self::PrnnAbcPaperRls => {
-                Knowledge::ParameterAdaptation
-            }
+            Self::PrnnAbc
+            | Self::PrnnAbcDisturbanceRls
+            | Self::PrnnAbcRobust
+            | Self::PrnnAbcPaperRls => Knowledge::ParameterAdaptation,
         }
     }
 
-    /// Whether it uses a disturbance estimate `d-hat` (the `-dob` controllers and `prnn-abc`).
+    /// Whether it uses a disturbance estimate `d-hat` (the `-dob` controllers, `prnn-abc` and
+    /// `prnn-abc-disturbance-rls`).
     pub fn estimates_disturbance(self) -> bool {
         matches!(
             self,
-            Self::PrnnAbc | Self::PrnnAbcDob | Self::ExactQpDob | Self::LqrDob | Self::MpcDob
+            Self::PrnnAbc
+                | Self::PrnnAbcDisturbanceRls
+                | Self::PrnnAbcDob
+                | Self::ExactQpDob
+                | Self::LqrDob
+                | Self::MpcDob
         )
     }
 
@@ -179,6 +190,7 @@ impl ControllerKind {
     pub fn name(self) -> &'static str {
         match self {
             Self::PrnnAbc => "prnn-abc",
+            Self::PrnnAbcDisturbanceRls => "prnn-abc-disturbance-rls",
             Self::PrnnAbcRobust => "prnn-abc-robust",
             Self::PrnnAbcPaperRls => "prnn-abc-paper-rls",
             Self::PrnnAbcNoRls => "prnn-abc-no-rls",
@@ -196,7 +208,8 @@ impl ControllerKind {
     /// The FMU's `rls_mode` for the PRNN-ABC variants, `None` for the baselines.
     pub fn rls_mode(self) -> Option<i32> {
         match self {
-            Self::PrnnAbc => Some(3),
+            Self::PrnnAbc => Some(5),
+            Self::PrnnAbcDisturbanceRls => Some(3),
             Self::PrnnAbcRobust => Some(2),
             Self::PrnnAbcPaperRls => Some(1),
             Self::PrnnAbcNoRls => Some(0),

@@ -11,6 +11,7 @@ pub mod bench;
 pub mod cli;
 pub mod controllers;
 pub mod demo;
+pub mod estimator_sweep;
 pub mod evaluate;
 pub mod fmi_import;
 pub mod linear;

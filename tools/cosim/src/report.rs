@@ -1294,7 +1294,8 @@ fn write_markdown(
             ControllerKind::ExactQpDob => "`exact-qp` with A + d-hat",
             ControllerKind::LqrDob => "`lqr` with the disturbance feedforward -d-hat / b",
             ControllerKind::MpcDob => "offset-free `mpc`: the prediction carries d-hat (the feedforward -d-hat / b)",
-            ControllerKind::PrnnAbc => "the FMU's default (`rls_mode = 3`): d-hat and theta2, theta3 adapted (beyond the paper)",
+            ControllerKind::PrnnAbc => "the FMU's default, the informed estimator (`rls_mode = 5`): theta2, theta3 from a Kalman filter with a prior at the model, a slow disturbance and a jump test; d-hat as in `prnn-abc-dob` at those parameters (beyond the paper)",
+            ControllerKind::PrnnAbcDisturbanceRls => "the FMU, the disturbance RLS (`rls_mode = 3`, the earlier default): d-hat and theta2, theta3 in one RLS (beyond the paper)",
             ControllerKind::PrnnAbcRobust => "the FMU, robust RLS (`rls_mode = 2`: theta1 fixed, box projection, bounded covariance), no d-hat",
             ControllerKind::PrnnAbcPaperRls => "the FMU, the paper's RLS (`rls_mode = 1`, eq. 36-40 as corrected by ERRATA 14-16), no d-hat",
         };
@@ -1683,8 +1684,9 @@ fn claims(w: &mut String, d: &Data, cites: &mut Cites) {
     }
 
     // Adaptation.
-    if let (Some(ours), Some(robust), Some(paper)) = (
+    if let (Some(ours), Some(mode3), Some(robust), Some(paper)) = (
         d.stats("nominal", "prnn-abc"),
+        d.stats("nominal", "prnn-abc-disturbance-rls"),
         d.stats("nominal", "prnn-abc-robust"),
         d.stats("nominal", "prnn-abc-paper-rls"),
     ) {
@@ -1693,6 +1695,12 @@ fn claims(w: &mut String, d: &Data, cites: &mut Cites) {
             1,
             rob,
             stats_path("nominal", "prnn-abc", "balanced_share"),
+        );
+        let a3 = cites.pct(
+            mode3.balanced_share,
+            1,
+            rob,
+            stats_path("nominal", "prnn-abc-disturbance-rls", "balanced_share"),
         );
         let b = cites.pct(
             robust.balanced_share,
@@ -1708,7 +1716,7 @@ fn claims(w: &mut String, d: &Data, cites: &mut Cites) {
         );
         let _ = writeln!(
             w,
-            "**Adaptation.** Over the robustness sample the share balanced within 5 s is {a} % with the disturbance RLS (the FMU's default, beyond the paper), {b} % with the robust RLS and {c} % with the paper's RLS, which is structurally near-degenerate and drifts to non-physical estimates under a disturbance (ERRATA B.7, 14-16). The parameter estimates themselves are not validated here.\n"
+            "**Adaptation.** Over the robustness sample the share balanced within 5 s is {a} % with the informed estimator (the FMU's default, beyond the paper), {a3} % with the disturbance RLS it replaced, {b} % with the robust RLS and {c} % with the paper's RLS, which is structurally near-degenerate and drifts to non-physical estimates under a disturbance (ERRATA B.7, 14-16). Whether the estimates themselves come closer to the truth is measured by `prnn-cosim estimator-sweep` (the README's estimator section), not here.\n"
         );
     }
 }
