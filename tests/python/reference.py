@@ -162,7 +162,9 @@ class Estimator:
     or 5 (informed: theta2, theta3 from a Kalman filter of [theta2, theta3, d_i] with the prior
     N(theta0, (rho theta0)^2) for the parameters and N(0, p0) for d_i, measurement variance
     sigma^2, a random walk of d_i with variance rate q_i, and a jump test that raises the variance
-    of d_i by (e^2 - S) / pi_d^2, at most to p0, when e^2 > kappa^2 S; then the mode-4 update of d
+    of d_i by (e^2 - S) / pi_d^2, at most to p0, when e^2 > kappa^2 S; sigma^2 is the larger of
+    the given sigma^2 and the mean square of the second difference of y over 6, a running mean
+    over the first samples and an exponential one over 0.5 s after; then the mode-4 update of d
     at the new theta).
 
     The state is z = [theta1, theta2, theta3, d] with covariance M (4x4); mode 5 also has the
@@ -180,6 +182,9 @@ class Estimator:
         self.max_trace = np.trace(self.M)
         self.d_i = 0.0
         self.W = np.diag([(rho * theta0[1]) ** 2, (rho * theta0[2]) ** 2, p0])
+        self.ys = [0.0, 0.0]  # the last two acceleration samples, the newer last
+        self.seen = 0  # samples the identification filter has seen
+        self.dd_ms = 0.0  # mean square of their second difference
         self.prev = None
         self.capped = 0  # updates at which the trace bound acted
         self.jumps = 0  # updates at which the jump test raised the variance of d_i
@@ -199,17 +204,31 @@ class Estimator:
             self._update(y, rls_regressor(y, rx1, rx2, pu, self.g), rx1, ph)
         self.prev = (x1, x2, u, h)
 
+    def _noise_variance(self, y, h):
+        """The noise variance for the sample y: max(sigma^2, mean((y_k - 2 y_k-1 + y_k-2)^2) / 6),
+        the mean running over the first samples and exponential over 0.5 s after them."""
+        r = self.sigma ** 2
+        if self.seen >= 2:
+            dd = y - 2.0 * self.ys[1] + self.ys[0]
+            a = max(h / 0.5, 1.0 / (self.seen - 1))
+            self.dd_ms += a * (dd * dd - self.dd_ms)
+            r = max(r, self.dd_ms / 6.0)
+        self.ys = [self.ys[1], y]
+        self.seen += 1
+        return r
+
     def _identify(self, y, pi, pi_d, h):
         phi = np.array([pi[1], pi[2], pi_d])
         e = y - pi @ self.z[:3] - pi_d * self.d_i
+        r = self._noise_variance(y, h)
         W = self.W.copy()
         W[2, 2] += self.q_i * h
-        S = self.sigma ** 2 + phi @ W @ phi
+        S = r + phi @ W @ phi
         if e * e > self.kappa ** 2 * S:
             raised = min(W[2, 2] + (e * e - S) / pi_d ** 2, self.p0)
             if raised > W[2, 2]:
                 W[2, 2] = raised
-                S = self.sigma ** 2 + phi @ W @ phi
+                S = r + phi @ W @ phi
                 self.jumps += 1
         gain = W @ phi / S
         w = np.array([self.z[1], self.z[2], self.d_i]) + gain * e

@@ -20,14 +20,17 @@ def theta_of(m_c, m, l):
     return np.array([m / (m_c + m), 1.0 / l, 1.0 / (l * (m_c + m))])
 
 
-CASES = [(mode, source, 1.0) for mode in [0, 1, 2, 3, 4, 5] for source in [0, 1]]
+CASES = [(mode, source, 1.0, 0.0) for mode in [0, 1, 2, 3, 4, 5] for source in [0, 1]]
 # With forgetting the covariance grows in the directions without excitation, so the trace bound
 # of the projecting modes acts.
-CASES += [(2, 0, 0.98), (3, 0, 0.995), (3, 1, 0.995)]
+CASES += [(2, 0, 0.98, 0.0), (3, 0, 0.995, 0.0), (3, 1, 0.995, 0.0)]
+# Noise on the measured acceleration, which the informed mode estimates.
+CASES += [(3, 1, 1.0, 0.3), (5, 1, 1.0, 0.3)]
 
 
-@pytest.mark.parametrize("mode, source, mu", CASES)
-def test_estimates_match_the_reference_estimator_at_every_step(make_slave, vr, mode, source, mu):
+@pytest.mark.parametrize("mode, source, mu, noise", CASES)
+def test_estimates_match_the_reference_estimator_at_every_step(make_slave, vr, mode, source, mu,
+                                                               noise):
     s = make_slave().slave
     s.setupExperiment(startTime=0.0)
     s.enterInitializationMode()
@@ -41,10 +44,13 @@ def test_estimates_match_the_reference_estimator_at_every_step(make_slave, vr, m
     out_vrs = [vr[n] for n in ["u", "theta1_hat", "theta2_hat", "theta3_hat", "d_hat"]]
     amp, u_prev, d_prev = math.pi / 30, 0.0, 0.0
     z0, moved = est.z.copy(), 0.0
+    rng = np.random.default_rng(7)
+    raised = 0  # samples at which the noise estimate exceeds rls_noise
     for k in range(3001):
         t = k * H
         # The acceleration under the force and disturbance held over the last step.
         _, x2_dot = ref.pole_derivative(state, u_prev, d_prev)
+        x2_dot += noise * rng.standard_normal()
         s.setReal(in_vrs, [state[0], state[1], x2_dot, amp * math.sin(t), amp * math.cos(t),
                            -amp * math.sin(t)])
         u, *fmu_z = s.getReal(out_vrs)
@@ -53,6 +59,7 @@ def test_estimates_match_the_reference_estimator_at_every_step(make_slave, vr, m
                                    err_msg=f"mode {mode}, source {source}, t = {t}")
         moved = max(moved, np.max(np.abs(np.array(fmu_z) - z0)))
         est.sample(state[0], state[1], x2_dot, u, H, measured=source == 1)
+        raised += est.dd_ms / 6.0 > est.sigma ** 2
         d = 0.5 if t >= 1.0 else 0.1 * math.sin(2 * t)
         if mode == 5 and t >= 2.0:
             # Once the parameters are known, a step the jump test must see.
@@ -67,9 +74,12 @@ def test_estimates_match_the_reference_estimator_at_every_step(make_slave, vr, m
         assert moved > 1e-2
     if mu < 1.0:
         assert est.capped > 0
-    # A step of d passes the informed mode's jump test.
+    # A step of d passes the informed mode's jump test; with noise its estimate is above the
+    # floor rls_noise most of the time.
     if mode == 5:
         assert est.jumps > 0
+        if noise > 0:
+            assert raised > 2500
 
 
 @pytest.mark.parametrize("mode", [None, 3, 4])

@@ -64,8 +64,11 @@
 //!   regularised, Bayesian form of RLS; Ljung, *System Identification*, 2nd ed., 1999, sec.
 //!   11.2; it is what stabilised forgetting converges to without forgetting, Kulhavy and Zarrop,
 //!   *Int. J. Control* 58, 1993);
-//! - the measurement noise `v ~ N(0, sigma^2)` with `sigma` the sd of the acceleration sample
-//!   ([`RlsParams::noise`], rad/s^2), which weighs every sample against the prior;
+//! - the measurement noise `v ~ N(0, sigma^2)`, which weighs every sample against the prior:
+//!   `sigma^2` is the larger of [`RlsParams::noise`] squared (rad/s^2, the sensor's as the user
+//!   knows it) and an estimate from the samples themselves, the mean square of the second
+//!   difference of `y` over 6 ([`Identification::noise_variance`]), so that an unknown noise
+//!   level does not make the filter trust every sample;
 //! - `d_i` a slow random walk, its variance growing by `q_i h` per sample (`q_i` =
 //!   [`RlsParams::identification_drift`], (rad/s^2)^2/s), so the parameters are identified from
 //!   the regressor's variation over the time `sqrt(h sigma^2 / q_i)` (a second at the defaults
@@ -180,10 +183,11 @@ pub struct RlsParams {
     /// that lets `d-hat` follow a changing disturbance with a time constant of about
     /// `sqrt(h / q)`; 0 models a constant `d`.
     pub disturbance_drift: f64,
-    /// Standard deviation `sigma` of the acceleration sample's noise in rad/s^2 (informed mode):
-    /// how much one sample weighs against the prior, and the scale of the jump test. Set it to
-    /// the sensor's; too low a value lets the parameters follow the noise, too high a value
-    /// hides steps of `d` from the jump test.
+    /// Standard deviation `sigma` of the acceleration sample's noise in rad/s^2 (informed mode),
+    /// at least: the filter takes the larger of it and its own estimate from the samples. It
+    /// weighs every sample against the prior and scales the jump test. Set it to the sensor's;
+    /// too high a value hides steps of `d` from the jump test, and the estimate alone starts
+    /// from nothing (see the README's figures).
     pub noise: f64,
     /// Relative standard deviation `rho` of the prior of `theta2`, `theta3` around the model
     /// (informed mode, dimensionless): 0.5 says the model may be about half off.
@@ -291,6 +295,37 @@ pub struct Identification {
     pub d: f64,
     /// Covariance (3x3, symmetric) of `[theta2, theta3, d_i]`; zero outside the informed mode.
     pub cov: Matrix3<f64>,
+    /// The last two acceleration samples `y(k-1)`, `y(k-2)` in rad/s^2.
+    pub last_y: [f64; 2],
+    /// Samples seen (counts up to the noise estimate's window and stays there).
+    pub samples: u32,
+    /// Mean square of the second difference of `y` in (rad/s^2)^2.
+    pub second_difference_ms: f64,
+}
+
+/// The window in s of the informed mode's estimate of the acceleration sample's noise.
+pub const NOISE_WINDOW: f64 = 0.5;
+
+impl Identification {
+    /// Takes the acceleration sample `y` (rad/s^2) of a step of `h` s and returns the noise
+    /// variance the filter uses, in (rad/s^2)^2: the larger of `floor^2` (`floor` =
+    /// [`RlsParams::noise`]) and the difference-based estimate `mean((y(k) - 2 y(k-1) +
+    /// y(k-2))^2) / 6`, which is the variance of white noise on `y` and nearly blind to the
+    /// smooth signal (J. von Neumann, *Ann. Math. Stat.* 12, 1941; J. Rice, *Ann. Stat.* 12,
+    /// 1984). The mean is a running mean over the first samples and an exponential one over
+    /// [`NOISE_WINDOW`] after that.
+    pub fn noise_variance(&mut self, y: f64, h: f64, floor: f64) -> f64 {
+        let mut r = floor * floor;
+        if self.samples >= 2 {
+            let dd = y - 2.0 * self.last_y[0] + self.last_y[1];
+            let a = (h / NOISE_WINDOW).max(1.0 / f64::from(self.samples - 1));
+            self.second_difference_ms += a * (dd * dd - self.second_difference_ms);
+            r = r.max(self.second_difference_ms / 6.0);
+        }
+        self.last_y = [y, self.last_y[0]];
+        self.samples = self.samples.saturating_add(1);
+        r
+    }
 }
 
 /// The estimator's state: estimates and covariance.
@@ -339,6 +374,9 @@ impl Rls {
             ident: Identification {
                 d: 0.0,
                 cov: ident_cov,
+                last_y: [0.0; 2],
+                samples: 0,
+                second_difference_ms: 0.0,
             },
         }
     }
@@ -399,7 +437,7 @@ impl Rls {
         let p = &self.params;
         let error = y - pi.dot(&self.theta) - pi_d * self.ident.d;
         let phi = Vector3::new(pi[1], pi[2], pi_d);
-        let r = p.noise * p.noise;
+        let r = self.ident.noise_variance(y, h, p.noise);
         let mut prior = self.ident.cov;
         prior[(2, 2)] += p.identification_drift * h;
         let mut m_phi = prior * phi;
@@ -426,7 +464,8 @@ impl Rls {
         if theta.iter().all(|v| v.is_finite()) && d.is_finite() && cov.iter().all(|v| v.is_finite())
         {
             self.theta = theta;
-            self.ident = Identification { d, cov };
+            self.ident.d = d;
+            self.ident.cov = cov;
         }
     }
 

@@ -130,3 +130,17 @@ fn a_noisy_measured_acceleration_keeps_the_tracking_error_below_a_milliradian() 
         off.rms_error
     );
 }
+
+#[test]
+fn the_noise_estimate_keeps_an_untold_noise_from_moving_the_estimates() {
+    let case = EstimatorCase::NoisyExactModel;
+    let mut params = case.params(RlsMode::Informed);
+    // rls_noise left at its default (0.01 rad/s^2) under 0.5 rad/s^2 of noise.
+    params.rls.noise = prnn_abc::rls::RlsParams::default().noise;
+    let mut plant = AnalyticPlant::new(ModelParams::default(), case.initial_state(), 4);
+    let untold = run_case(case, params, &mut plant);
+    println!("untold noise: {untold:?}");
+    assert!(untold.final_error() <= 0.05, "{:?}", untold.final_errors);
+    let mode3 = run(case, RlsMode::Disturbance);
+    assert!(mode3.final_error() > 2.0 * untold.final_error());
+}

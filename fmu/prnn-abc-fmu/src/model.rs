@@ -275,7 +275,7 @@ pub static VARIABLES: [Variable<Access>; 43] = [
         "Simulation time: the communication point the FMU has reached"),
     // The informed estimator's settings (appended, so the earlier value references keep theirs).
     var!("rls_noise", 46, Real, Parameter, Fixed, Some("rad/s2"), lo(limits::RLS_NOISE), hi(limits::RLS_NOISE), &[], Access::Param(|p| &mut p.rls.noise),
-        "Informed estimator: standard deviation of the noise of the acceleration sample (set it to the sensor's; it weighs each sample against the prior and scales the jump test)"),
+        "Informed estimator: standard deviation of the noise of the acceleration sample, at least (the filter takes the larger of it and its own estimate from the samples; set it to the sensor's: it weighs each sample against the prior and scales the jump test)"),
     var!("rls_prior_spread", 47, Real, Parameter, Fixed, Some("1"), lo(limits::RLS_PRIOR_SPREAD), hi(limits::RLS_PRIOR_SPREAD), &[], Access::Param(|p| &mut p.rls.prior_spread),
         "Informed estimator: relative standard deviation of the prior of 1/l and 1/(l (m_c + m)) around the model"),
     var!("rls_identification_drift", 48, Real, Parameter, Fixed, Some("rad2/s5"), lo(limits::RLS_IDENTIFICATION_DRIFT), hi(limits::RLS_IDENTIFICATION_DRIFT), &[], Access::Param(|p| &mut p.rls.identification_drift),
@@ -567,6 +567,9 @@ impl CoSimModel for PrnnAbcModel {
             c.rls.cov.iter().for_each(|&v| w.f64(v));
             w.f64(c.rls.ident.d);
             c.rls.ident.cov.iter().for_each(|&v| w.f64(v));
+            c.rls.ident.last_y.iter().for_each(|&v| w.f64(v));
+            w.f64(c.rls.ident.second_difference_ms);
+            w.u32(c.rls.ident.samples);
             w.bool(c.previous.is_some());
             if let Some(s) = c.previous {
                 [s.x1, s.x2, s.u, s.h].into_iter().for_each(|v| w.f64(v));
@@ -608,9 +611,12 @@ impl CoSimModel for PrnnAbcModel {
                 .chain(rls.cov.iter_mut())
                 .chain(std::iter::once(&mut rls.ident.d))
                 .chain(rls.ident.cov.iter_mut())
+                .chain(rls.ident.last_y.iter_mut())
+                .chain(std::iter::once(&mut rls.ident.second_difference_ms))
             {
                 *v = finite(r.f64()?, "RLS state")?;
             }
+            rls.ident.samples = r.u32()?;
             let previous = if r.bool()? {
                 let s = Sample {
                     x1: finite(r.f64()?, "sample")?,

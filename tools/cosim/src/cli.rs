@@ -210,6 +210,10 @@ pub enum UserCommand {
         /// The plant: analytic or rapier.
         #[arg(long, default_value = "analytic")]
         plant: PlantKind,
+        /// Do not tell a noisy draw's estimator the noise (rls_noise keeps its default): the
+        /// estimator then relies on its own estimate of the noise.
+        #[arg(long)]
+        untold_noise: bool,
         /// Worker threads (default: one per core).
         #[arg(long)]
         threads: Option<u32>,
@@ -511,6 +515,7 @@ pub fn execute(command: UserCommand, source: &dyn FmuSource) -> Result<()> {
             seed,
             sine_amplitude,
             plant,
+            untold_noise,
             threads,
         } => {
             if runs == 0 {
@@ -524,6 +529,7 @@ pub fn execute(command: UserCommand, source: &dyn FmuSource) -> Result<()> {
                 seed,
                 sine_amplitude,
                 plant,
+                tell_noise: !untold_noise,
                 threads: threads.map(|n| n as usize),
                 progress: true,
             };

@@ -36,6 +36,9 @@ pub struct Options {
     pub sine_amplitude: f64,
     /// The plant.
     pub plant: PlantKind,
+    /// Whether a noisy draw's estimator is told the noise (`rls_noise`); if not it keeps the
+    /// default and relies on its own estimate of the noise.
+    pub tell_noise: bool,
     /// Worker threads (`None`: one per core).
     pub threads: Option<usize>,
     /// Show a progress bar.
@@ -92,6 +95,8 @@ pub struct Summary {
     pub sine_amplitude: f64,
     /// The plant's name.
     pub plant: &'static str,
+    /// Whether the estimators were told the noise.
+    pub tell_noise: bool,
     /// Wall time of the runs in s.
     pub wall_time: f64,
     /// Per estimator, in the order of [`MODES`].
@@ -151,7 +156,11 @@ pub fn run(options: &Options, out: &Path) -> Result<Summary> {
             .map(|draw| {
                 MODES.map(|(mode, _)| {
                     let mut plant = plant_for(options.plant, draw);
-                    let r = run_draw(draw, draw.params(mode), plant.as_mut());
+                    let mut params = draw.params(mode);
+                    if !options.tell_noise {
+                        params.rls.noise = prnn_abc::rls::RlsParams::default().noise;
+                    }
+                    let r = run_draw(draw, params, plant.as_mut());
                     if let Some(b) = &bar {
                         b.inc(1);
                     }
@@ -248,6 +257,7 @@ pub fn run(options: &Options, out: &Path) -> Result<Summary> {
         seed: options.seed,
         sine_amplitude: options.sine_amplitude,
         plant: options.plant.name(),
+        tell_noise: options.tell_noise,
         wall_time,
         modes,
     };
@@ -260,8 +270,17 @@ pub fn run(options: &Options, out: &Path) -> Result<Summary> {
 /// Prints `summary` as a table.
 pub fn print(summary: &Summary) {
     println!(
-        "{} draws on the {} plant (seed {}, sines up to {} rad/s^2), {:.1} s",
-        summary.runs, summary.plant, summary.seed, summary.sine_amplitude, summary.wall_time
+        "{} draws on the {} plant (seed {}, sines up to {} rad/s^2, noise {}), {:.1} s",
+        summary.runs,
+        summary.plant,
+        summary.seed,
+        summary.sine_amplitude,
+        if summary.tell_noise {
+            "told to the estimator"
+        } else {
+            "not told to the estimator"
+        },
+        summary.wall_time
     );
     println!("final estimates closer to the truth than the prior:");
     for m in &summary.modes {
