@@ -35,6 +35,48 @@ fn run(case: EstimatorCase, mode: RlsMode, rapier: bool) -> CaseRun {
     run_case(case, case.params(mode), plant.as_mut())
 }
 
+/// The largest `|x1 rapier - x1 analytic|` in rad over `case` with estimator `mode` (no noise
+/// on either plant: the cases' noise is left out here).
+fn plant_difference(case: EstimatorCase, mode: RlsMode) -> f64 {
+    let mut params = case.params(mode);
+    params.acceleration_source = prnn_abc::AccelerationSource::FiniteDifference;
+    if let Ok(v) = std::env::var("FLOOR") {
+        params.rls.noise = v.parse().unwrap();
+    }
+    let mut runs: [Vec<f64>; 2] = [Vec::new(), Vec::new()];
+    for (i, rapier) in [false, true].into_iter().enumerate() {
+        let mut plant: Box<dyn Plant> = if rapier {
+            Box::new(RapierCartPole::new(
+                ModelParams::default(),
+                case.initial_state(),
+                RapierSettings::default(),
+            ))
+        } else {
+            Box::new(AnalyticPlant::new(
+                ModelParams::default(),
+                case.initial_state(),
+                4,
+            ))
+        };
+        let mut c = prnn_abc::Controller::new(params).expect("valid parameters");
+        let reference = case.reference();
+        prnn_abc::sim::run_closed_loop(
+            &mut c,
+            plant.as_mut(),
+            1e-3,
+            (case.stop_time() / 1e-3).round() as u64,
+            |t| reference.at(t),
+            |t| case.disturbance(t),
+            |r| runs[i].push(r.state.x1),
+        );
+    }
+    runs[0]
+        .iter()
+        .zip(&runs[1])
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max)
+}
+
 fn pct(e: [f64; 2]) -> String {
     format!("{:.2} %, {:.2} %", 100.0 * e[0], 100.0 * e[1])
 }
@@ -109,5 +151,15 @@ fn main() {
                 });
             }
         }
+    }
+    println!("\nmax |x1 rapier - x1 analytic| / rad (finite difference, no noise):");
+    println!("| case | 3 disturbance | 5 informed |\n|---|---|---|");
+    for case in EstimatorCase::ALL {
+        println!(
+            "| {} | {:.1e} | {:.1e} |",
+            case.name(),
+            plant_difference(case, RlsMode::Disturbance),
+            plant_difference(case, RlsMode::Informed)
+        );
     }
 }

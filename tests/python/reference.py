@@ -162,7 +162,7 @@ class Estimator:
     or 5 (informed: theta2, theta3 from a Kalman filter of [theta2, theta3, d_i] with the prior
     N(theta0, (rho theta0)^2) for the parameters and N(0, p0) for d_i, measurement variance
     sigma^2, a random walk of d_i with variance rate q_i, and a jump test that raises the variance
-    of d_i by (e^2 - S) / pi_d^2, at most to p0, when e^2 > kappa^2 S; sigma^2 is the larger of
+    of d_i by (e^2 - kappa^2 S) / pi_d^2, at most to p0, when e^2 > kappa^2 S; sigma^2 is the larger of
     the given sigma^2 and the mean square of the second difference of y over 6, a running mean
     over the first samples and an exponential one over 0.5 s after; then the mode-4 update of d
     at the new theta).
@@ -171,7 +171,7 @@ class Estimator:
     identification filter's w = [theta2, theta3, d_i] with covariance W (3x3)."""
 
     def __init__(self, mode, theta0, p0=100.0, mu=1.0, q=1.0, g=9.8, box2=(0.1, 20.0),
-                 box3=(0.01, 100.0), sigma=0.01, rho=0.5, q_i=0.01, kappa=4.0):
+                 box3=(0.01, 100.0), sigma=0.03, rho=0.5, q_i=0.01, kappa=4.0):
         self.mode, self.mu, self.q, self.g = mode, mu, q, g
         self.box2, self.box3 = box2, box3
         self.p0, self.sigma, self.q_i, self.kappa = p0, sigma, q_i, kappa
@@ -225,7 +225,7 @@ class Estimator:
         W[2, 2] += self.q_i * h
         S = r + phi @ W @ phi
         if e * e > self.kappa ** 2 * S:
-            raised = min(W[2, 2] + (e * e - S) / pi_d ** 2, self.p0)
+            raised = min(W[2, 2] + (e * e - self.kappa ** 2 * S) / pi_d ** 2, self.p0)
             if raised > W[2, 2]:
                 W[2, 2] = raised
                 S = r + phi @ W @ phi

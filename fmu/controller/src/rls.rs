@@ -61,25 +61,26 @@
 //!   relative spread `rho` ([`RlsParams::prior_spread`]), and `d_i ~ N(0, p0)`. The parameters are
 //!   constants, so their covariance never grows: an estimate moves only as far as the data
 //!   inform it, and in a direction the regressor never excites it stays at the prior (the
-//!   regularised, Bayesian form of RLS; Ljung, *System Identification*, 2nd ed., 1999, sec.
-//!   11.2; it is what stabilised forgetting converges to without forgetting, Kulhavy and Zarrop,
+//!   regularised, Bayesian form of RLS; Ljung, *System Identification*, 2nd ed., 1999, ch.
+//!   11; it is what stabilised forgetting converges to without forgetting, Kulhavy and Zarrop,
 //!   *Int. J. Control* 58, 1993);
 //! - the measurement noise `v ~ N(0, sigma^2)`, which weighs every sample against the prior:
 //!   `sigma^2` is the larger of [`RlsParams::noise`] squared (rad/s^2, the sensor's as the user
 //!   knows it) and an estimate from the samples themselves, the mean square of the second
 //!   difference of `y` over 6 ([`Identification::noise_variance`]), so that an unknown noise
 //!   level does not make the filter trust every sample;
-//! - `d_i` a slow random walk, its variance growing by `q_i h` per sample (`q_i` =
+//! - `d_i` a random walk, its variance growing by `q_i h` per sample (`q_i` =
 //!   [`RlsParams::identification_drift`], (rad/s^2)^2/s), so the parameters are identified from
-//!   the regressor's variation over the time `sqrt(h sigma^2 / q_i)` (a second at the defaults
-//!   and 1 ms, against 32 ms in the disturbance mode);
+//!   the regressor's variation over about `sqrt(h sigma^2 / q_i)` (10 ms at the defaults and
+//!   1 ms, 0.16 s with 0.5 rad/s^2 of noise);
 //! - a jump test on the innovation (Willsky and Jones, *IEEE TAC* 21, 1976; the covariance
-//!   resetting of Goodwin and Sin, *Adaptive Filtering, Prediction and Control*, 1984, sec.
-//!   3.3): when `e^2 > kappa^2 S`, `S = sigma^2 + phi^T M phi` the innovation's predicted
+//!   resetting of Goodwin and Sin, *Adaptive Filtering, Prediction and Control*, 1984, ch. 3):
+//!   when `e^2 > kappa^2 S`, `S = sigma^2 + phi^T M phi` the innovation's predicted
 //!   variance and `kappa` = [`RlsParams::jump_threshold`], the filter is surprised, and a
 //!   surprise while the parameters are known is a change of `d`: the variance of `d_i` is raised
-//!   by `(e^2 - S) / pi_d^2` (at most to `p0`), which makes the innovation's variance `e^2` and
-//!   gives the step to `d_i`, not to the parameters.
+//!   by the excess `(e^2 - kappa^2 S) / pi_d^2` (at most to `p0`), which gives a large step to
+//!   `d_i`, not to the parameters; the raise grows from zero at the threshold, so an innovation
+//!   near it does not flip the filter between two courses.
 //!
 //! ```text
 //! M     <- M + q_i h e3 e3^T          (+ the jump's raise of M_33)
@@ -91,7 +92,7 @@
 //! followed by the box projection of the robust mode. *The law's disturbance estimate* `d-hat`
 //! is the disturbance-only update ([`RlsMode::DisturbanceOnly`]: random walk `q`, `p0`, trace
 //! bound `p0`) run after it, at the identified `theta`, so the law keeps the fast disturbance
-//! estimate of the disturbance mode while the parameters come from the slow, informed filter.
+//! estimate of the disturbance mode while the parameters come from the informed filter.
 
 use crate::error::ParamError;
 use crate::model::Theta;
@@ -115,7 +116,7 @@ pub enum RlsMode {
     /// adapts (beyond the paper). It is the disturbance observer every controller can use (see
     /// [`crate::observer::DisturbanceObserver`]).
     DisturbanceOnly = 4,
-    /// The parameters from a Kalman filter with a prior at the model, a slow disturbance and a
+    /// The parameters from a Kalman filter with a prior at the model, a drifting disturbance and a
     /// jump test, so that they move only as far as the data inform them; the law's `d-hat` from
     /// the disturbance-only update at those parameters (beyond the paper; see the module
     /// documentation). The default.
@@ -217,7 +218,7 @@ impl Default for RlsParams {
             theta3_min: 0.01,
             theta3_max: 100.0,
             disturbance_drift: DEFAULT_DISTURBANCE_DRIFT,
-            noise: 0.01,
+            noise: 0.03,
             prior_spread: 0.5,
             identification_drift: 0.01,
             jump_threshold: 4.0,
@@ -311,9 +312,9 @@ impl Identification {
     /// variance the filter uses, in (rad/s^2)^2: the larger of `floor^2` (`floor` =
     /// [`RlsParams::noise`]) and the difference-based estimate `mean((y(k) - 2 y(k-1) +
     /// y(k-2))^2) / 6`, which is the variance of white noise on `y` and nearly blind to the
-    /// smooth signal (J. von Neumann, *Ann. Math. Stat.* 12, 1941; J. Rice, *Ann. Stat.* 12,
-    /// 1984). The mean is a running mean over the first samples and an exponential one over
-    /// [`NOISE_WINDOW`] after that.
+    /// smooth signal (J. von Neumann, *Ann. Math. Stat.* 12, 1941; T. Gasser, L. Sroka and
+    /// C. Jennen-Steinmetz, *Biometrika* 73, 1986). The mean is a running mean over the first
+    /// samples and an exponential one over [`NOISE_WINDOW`] after that.
     pub fn noise_variance(&mut self, y: f64, h: f64, floor: f64) -> f64 {
         let mut r = floor * floor;
         if self.samples >= 2 {
@@ -443,8 +444,9 @@ impl Rls {
         let mut m_phi = prior * phi;
         let mut s = r + phi.dot(&m_phi);
         let surprise = error * error;
-        if surprise > p.jump_threshold * p.jump_threshold * s && pi_d != 0.0 {
-            let raised = (prior[(2, 2)] + (surprise - s) / (pi_d * pi_d)).min(p.p0);
+        let expected = p.jump_threshold * p.jump_threshold * s;
+        if surprise > expected && pi_d != 0.0 {
+            let raised = (prior[(2, 2)] + (surprise - expected) / (pi_d * pi_d)).min(p.p0);
             if raised > prior[(2, 2)] {
                 prior[(2, 2)] = raised;
                 m_phi = prior * phi;

@@ -101,7 +101,7 @@ pub static RLS_MODE: EnumType = EnumType {
         EnumItem {
             name: "informed",
             value: 5,
-            description: "the parameters from a Kalman filter with a prior at the model, a slow disturbance and a jump test, so they move only as far as the data inform them; the law's d_hat from the disturbance-only update at those parameters (beyond the paper; the default)",
+            description: "the parameters from a Kalman filter with a prior at the model, a drifting disturbance and a jump test, so they move only as far as the data inform them; the law's d_hat from the disturbance-only update at those parameters (beyond the paper; the default)",
         },
     ],
 };
@@ -251,7 +251,7 @@ pub static VARIABLES: [Variable<Access>; 43] = [
     var!("rls_forgetting", 31, Real, Parameter, Fixed, Some("1"), lo(limits::RLS_FORGETTING), hi(limits::RLS_FORGETTING), &[], Access::Param(|p| &mut p.rls.forgetting),
         "RLS forgetting factor; 1 keeps all data"),
     var!("rls_p0", 32, Real, Parameter, Fixed, Some("1"), lo(limits::RLS_P0), hi(limits::RLS_P0), &[], Access::Param(|p| &mut p.rls.p0),
-        "Initial RLS covariance p0 (M(0) = p0 I on the adapted parameters)"),
+        "Initial RLS covariance p0 (M(0) = p0 I on the adapted parameters; in rls_mode = informed the initial variance of d_hat and of the identification filter's disturbance, and the most its jump test raises that to)"),
     var!("theta2_min", 33, Real, Parameter, Fixed, Some("1/m"), lo(limits::THETA2_MIN), hi(limits::THETA2_MIN), &[], Access::Param(|p| &mut p.rls.theta2_min),
         "Robust RLS: lower bound of the estimate of 1/l"),
     var!("theta2_max", 34, Real, Parameter, Fixed, Some("1/m"), lo(limits::THETA2_MAX), hi(limits::THETA2_MAX), &[], Access::Param(|p| &mut p.rls.theta2_max),

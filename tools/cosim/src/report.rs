@@ -1294,7 +1294,7 @@ fn write_markdown(
             ControllerKind::ExactQpDob => "`exact-qp` with A + d-hat",
             ControllerKind::LqrDob => "`lqr` with the disturbance feedforward -d-hat / b",
             ControllerKind::MpcDob => "offset-free `mpc`: the prediction carries d-hat (the feedforward -d-hat / b)",
-            ControllerKind::PrnnAbc => "the FMU's default, the informed estimator (`rls_mode = 5`): theta2, theta3 from a Kalman filter with a prior at the model, a slow disturbance and a jump test; d-hat as in `prnn-abc-dob` at those parameters (beyond the paper)",
+            ControllerKind::PrnnAbc => "the FMU's default, the informed estimator (`rls_mode = 5`): theta2, theta3 from a Kalman filter with a prior at the model, a drifting disturbance and a jump test; d-hat as in `prnn-abc-dob` at those parameters (beyond the paper)",
             ControllerKind::PrnnAbcDisturbanceRls => "the FMU, the disturbance RLS (`rls_mode = 3`, the earlier default): d-hat and theta2, theta3 in one RLS (beyond the paper)",
             ControllerKind::PrnnAbcRobust => "the FMU, robust RLS (`rls_mode = 2`: theta1 fixed, box projection, bounded covariance), no d-hat",
             ControllerKind::PrnnAbcPaperRls => "the FMU, the paper's RLS (`rls_mode = 1`, eq. 36-40 as corrected by ERRATA 14-16), no d-hat",

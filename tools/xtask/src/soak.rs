@@ -100,7 +100,7 @@ pub fn soak(periods: u64) -> Result<SoakReport> {
             fmi2EnterInitializationMode::<M>(c),
             "fmi2EnterInitializationMode",
         )?;
-        // A model 1.3 times too heavy and long, adapted by the robust RLS (the default).
+        // A model 1.3 times too heavy and long, adapted by the default (informed) estimator.
         let model = [var("m_c"), var("m"), var("l")];
         ok(
             fmi2SetReal::<M>(c, model.as_ptr(), 3, [1.3, 0.13, 0.65].as_ptr()),
@@ -182,6 +182,18 @@ pub fn soak(periods: u64) -> Result<SoakReport> {
                 ensure!(
                     trace.is_finite() && trace <= 2.0 * ctrl.params.rls.p0 + 1e-9,
                     "covariance trace {trace}"
+                );
+                // The identification filter's covariance never exceeds its initial trace: the
+                // parameters' block only shrinks and the jump test raises d_i's variance to p0
+                // at most.
+                let ident = ctrl.rls.ident.cov.trace();
+                let initial = prnn_abc::rls::Rls::new(ctrl.params.rls, ctrl.params.model.theta())
+                    .ident
+                    .cov
+                    .trace();
+                ensure!(
+                    ident.is_finite() && ident <= initial * (1.0 + 1e-12),
+                    "identification covariance trace {ident} above its initial {initial}"
                 );
                 report.theta2_range = (
                     report.theta2_range.0.min(th[1]),
