@@ -1,5 +1,7 @@
-//! Prints the README's estimator table: every case of `prnn_abc::identification` with each
-//! estimator (off, robust, disturbance RLS, informed) on the analytic and the rapier plant.
+//! Prints the README's estimator tables: the informed estimator's noise setting against a
+//! 0.5 rad/s^2 sensor; every case of `prnn_abc::identification` with each estimator (off,
+//! robust, disturbance RLS, informed) on the analytic and the rapier plant; and how far the two
+//! plants' runs part.
 //!
 //! ```sh
 //! cargo run --release -p plant-rapier --example estimator_cases
@@ -40,9 +42,6 @@ fn run(case: EstimatorCase, mode: RlsMode, rapier: bool) -> CaseRun {
 fn plant_difference(case: EstimatorCase, mode: RlsMode) -> f64 {
     let mut params = case.params(mode);
     params.acceleration_source = prnn_abc::AccelerationSource::FiniteDifference;
-    if let Ok(v) = std::env::var("FLOOR") {
-        params.rls.noise = v.parse().unwrap();
-    }
     let mut runs: [Vec<f64>; 2] = [Vec::new(), Vec::new()];
     for (i, rapier) in [false, true].into_iter().enumerate() {
         let mut plant: Box<dyn Plant> = if rapier {
@@ -90,10 +89,7 @@ fn main() {
         EstimatorCase::NoisyExactModel,
         EstimatorCase::LargeModelNoisy,
     ] {
-        for noise in [0.01, 0.1, 0.5, 2.5] {
-            if std::env::var("NOISE_ONLY").is_ok() && noise != 0.01 {
-                continue;
-            }
+        for noise in [0.03, 0.1, 0.5, 2.5] {
             let mut params = case.params(RlsMode::Informed);
             params.rls.noise = noise;
             let mut plant = AnalyticPlant::new(ModelParams::default(), case.initial_state(), 4);
@@ -105,9 +101,6 @@ fn main() {
                 pct(r.final_errors)
             );
         }
-    }
-    if std::env::var("NOISE_ONLY").is_ok() {
-        return;
     }
     for rapier in [false, true] {
         println!("\n{} plant", if rapier { "rapier" } else { "analytic" });
