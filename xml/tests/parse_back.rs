@@ -72,6 +72,10 @@ fn names_and_defaults_are_the_specified_ones() {
         ("l", 0.5),
         ("rls_forgetting", 1.0),
         ("rls_p0", 100.0),
+        ("rls_noise", 0.03),
+        ("rls_prior_spread", 0.5),
+        ("rls_identification_drift", 0.01),
+        ("rls_jump_threshold", 4.0),
     ] {
         assert_eq!(real_start(name), Some(value), "{name}");
     }

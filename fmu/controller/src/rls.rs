@@ -109,7 +109,8 @@ pub enum RlsMode {
     /// `theta1` fixed, box projection, bounded covariance.
     Robust = 2,
     /// As [`RlsMode::Robust`], plus a random-walk estimate of the lumped disturbance `d` that the
-    /// law adds to `A-hat` (beyond the paper; see the module documentation).
+    /// law adds to `A-hat` (beyond the paper; see the module documentation). The default.
+    #[default]
     Disturbance = 3,
     /// The disturbance estimate of [`RlsMode::Disturbance`] alone, with the parameters held at
     /// the model: the same random walk, `q` and `p0`, the same regressor `pi_d`; only `d-hat`
@@ -119,8 +120,9 @@ pub enum RlsMode {
     /// The parameters from a Kalman filter with a prior at the model, a drifting disturbance and a
     /// jump test, so that they move only as far as the data inform them; the law's `d-hat` from
     /// the disturbance-only update at those parameters (beyond the paper; see the module
-    /// documentation). The default.
-    #[default]
+    /// documentation). Not the default: replayed open loop (inputs recorded elsewhere, so that
+    /// its own force does not move the plant) it amplifies a difference in the last bit of an
+    /// input by orders of magnitude, where mode 3 does not (see the README).
     Informed = 5,
 }
 
@@ -208,7 +210,7 @@ pub const DEFAULT_DISTURBANCE_DRIFT: f64 = 1.0;
 impl Default for RlsParams {
     fn default() -> Self {
         Self {
-            mode: RlsMode::Informed,
+            mode: RlsMode::Disturbance,
             forgetting: 1.0,
             p0: 100.0,
             // l between 5 cm and 10 m.
@@ -627,7 +629,13 @@ mod full_update {
     fn without_excitation_the_informed_mode_keeps_the_prior_and_gives_the_rest_to_d() {
         let theta0 = Theta::new(0.1 / 1.1, 2.0, 1.0 / (0.5 * 1.1));
         let relative = |rls: &Rls| [1, 2].map(|i| ((rls.theta[i] - theta0[i]) / theta0[i]).abs());
-        let mut informed = Rls::new(RlsParams::default(), theta0);
+        let mut informed = Rls::new(
+            RlsParams {
+                mode: RlsMode::Informed,
+                ..RlsParams::default()
+            },
+            theta0,
+        );
         let mut mode3 = Rls::new(
             RlsParams {
                 mode: RlsMode::Disturbance,
@@ -668,6 +676,7 @@ mod full_update {
         let theta0 = Theta::new(0.1 / 1.1, 2.0, 1.0 / (0.5 * 1.1));
         let run = |jump_threshold: f64| {
             let params = RlsParams {
+                mode: RlsMode::Informed,
                 jump_threshold,
                 ..RlsParams::default()
             };

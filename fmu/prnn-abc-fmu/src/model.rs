@@ -91,7 +91,7 @@ pub static RLS_MODE: EnumType = EnumType {
         EnumItem {
             name: "disturbance",
             value: 3,
-            description: "robust plus a random-walk estimate of the disturbance, used by the law (beyond the paper)",
+            description: "robust plus a random-walk estimate of the disturbance, used by the law (beyond the paper; the default)",
         },
         EnumItem {
             name: "disturbance_only",
@@ -101,7 +101,7 @@ pub static RLS_MODE: EnumType = EnumType {
         EnumItem {
             name: "informed",
             value: 5,
-            description: "the parameters from a Kalman filter with a prior at the model, a drifting disturbance and a jump test, so they move only as far as the data inform them; the law's d_hat from the disturbance-only update at those parameters (beyond the paper; the default)",
+            description: "the parameters from a Kalman filter with a prior at the model, a drifting disturbance and a jump test, so they move only as far as the data inform them; the law's d_hat from the disturbance-only update at those parameters (beyond the paper)",
         },
     ],
 };
@@ -261,7 +261,7 @@ pub static VARIABLES: [Variable<Access>; 43] = [
     var!("theta3_max", 36, Real, Parameter, Fixed, Some("1/(kg.m)"), lo(limits::THETA3_MAX), hi(limits::THETA3_MAX), &[], Access::Param(|p| &mut p.rls.theta3_max),
         "Robust RLS: upper bound of the estimate of 1/(l (m_c + m))"),
     var!("rls_mode", 40, Enumeration(&RLS_MODE), Parameter, Fixed, None, N, N, &[], Access::IntParam(IntParam::RlsMode),
-        "Estimator: off, paper (all three parameters), robust (m/(m_c+m) fixed, projection, bounded covariance), disturbance (robust plus a random-walk estimate d_hat of the disturbance, added to A-hat by the law; beyond the paper), disturbance_only (that estimate alone, the parameters held), informed (the default: the parameters from a Kalman filter with a prior at the model that moves them only as far as the data inform them, d_hat as in disturbance_only)"),
+        "Estimator: off, paper (all three parameters), robust (m/(m_c+m) fixed, projection, bounded covariance), disturbance (robust plus a random-walk estimate d_hat of the disturbance, added to A-hat by the law; beyond the paper), disturbance_only (that estimate alone, the parameters held), informed (the parameters from a Kalman filter with a prior at the model that moves them only as far as the data inform them, d_hat as in disturbance_only)"),
     var!("acceleration_source", 41, Enumeration(&ACCELERATION_SOURCE), Parameter, Fixed, None, N, N, &[], Access::IntParam(IntParam::AccelerationSource),
         "Acceleration for the RLS: finite difference of x2 over the actual step, or the measured input x2_dot"),
     var!("phi_start", 42, Enumeration(&PHI_START), Parameter, Fixed, None, N, N, &[], Access::IntParam(IntParam::PhiStart),

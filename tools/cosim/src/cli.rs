@@ -191,7 +191,7 @@ pub enum UserCommand {
     /// The estimator's robustness sweep: seeded draws of model error (m_c, m, l each within
     /// +-50 % on its own), disturbance (none, constant, step or sine), sensor noise and initial
     /// angle, tracking (pi/30) sin t for 20 s, each run in process with the disturbance RLS
-    /// (rls_mode 3) and the informed estimator (rls_mode 5, the default). Prints the share of
+    /// (rls_mode 3, the FMU's default) and the informed estimator (rls_mode 5). Prints the share of
     /// runs whose final estimates of 1/l and 1/(l (m_c + m)) are closer to the truth than the
     /// controller's model, and writes DIR/runs.csv and DIR/summary.json.
     EstimatorSweep {

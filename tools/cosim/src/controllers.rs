@@ -13,8 +13,8 @@
 //! | `exact-qp-dob` | + disturbance estimate | `exact-qp` with `A + d-hat` |
 //! | `lqr-dob` | + disturbance estimate | `lqr` with the feedforward `-d-hat / b` |
 //! | `mpc-dob` | + disturbance estimate | offset-free `mpc`: its prediction carries `d-hat` |
-//! | `prnn-abc` | + parameter adaptation | the FMU's default, the informed estimator (`rls_mode = 5`): `theta2`, `theta3` identified with a prior at the model, `d-hat` as in `prnn-abc-dob` |
-//! | `prnn-abc-disturbance-rls` | + parameter adaptation | the FMU with the disturbance RLS (`rls_mode = 3`, the earlier default): `d-hat` and `theta2`, `theta3` in one RLS |
+//! | `prnn-abc` | + parameter adaptation | the FMU with the informed estimator (`rls_mode = 5`): `theta2`, `theta3` identified with a prior at the model, `d-hat` as in `prnn-abc-dob` |
+//! | `prnn-abc-disturbance-rls` | + parameter adaptation | the FMU's default, the disturbance RLS (`rls_mode = 3`): `d-hat` and `theta2`, `theta3` in one RLS |
 //! | `prnn-abc-robust` | + parameter adaptation | the FMU with the robust estimator (`rls_mode = 2`), no `d-hat` |
 //! | `prnn-abc-paper-rls` | + parameter adaptation | the FMU with the paper's estimator (`rls_mode = 1`, eq. 36-40, ERRATA 14-16), no `d-hat` |
 //!
@@ -79,9 +79,9 @@ pub trait ControlLaw {
 /// The controllers the master can run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum ControllerKind {
-    /// The FMU with its default estimator (the informed one).
+    /// The FMU with the informed estimator.
     PrnnAbc,
-    /// The FMU with the disturbance RLS (the earlier default).
+    /// The FMU with its default estimator, the disturbance RLS.
     PrnnAbcDisturbanceRls,
     /// The FMU with the robust estimator.
     PrnnAbcRobust,

@@ -1,7 +1,6 @@
 //! The estimator's robustness sweep: seeded draws of model error, disturbance and noise
 //! ([`prnn_abc::identification::SweepDraw`]), each run with the disturbance RLS
-//! (`rls_mode = 3`, the earlier default) and with the informed estimator (`rls_mode = 5`, the
-//! default), in process on the analytic or the rapier plant. The figure it reports is the share
+//! (`rls_mode = 3`, the FMU's default) and with the informed estimator (`rls_mode = 5`), in process on the analytic or the rapier plant. The figure it reports is the share
 //! of runs whose final estimates of `1/l` and `1/(l (m_c + m))` are closer to the truth than the
 //! prior (the controller's model), with its Wilson interval, overall and per disturbance kind
 //! and noise.

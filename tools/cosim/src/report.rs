@@ -1046,7 +1046,7 @@ fn headline(d: &Data, cites: &mut Cites) -> String {
             );
             let _ = write!(
                 s,
-                "**Tracking under model error.** Over the robustness sample ({draws} draws, every controller on each) the lowest mean RMS error after 5 s is `{b}`'s, {bm} rad [{blo}, {bhi}]; `prnn-abc` (the FMU's default) has {om} rad [{olo}, {ohi}]."
+                "**Tracking under model error.** Over the robustness sample ({draws} draws, every controller on each) the lowest mean RMS error after 5 s is `{b}`'s, {bm} rad [{blo}, {bhi}]; `prnn-abc` (the informed estimator) has {om} rad [{olo}, {ohi}]."
             );
             if b != "prnn-abc" {
                 if let Some(p) = best.versus_prnn_abc {
@@ -1294,8 +1294,8 @@ fn write_markdown(
             ControllerKind::ExactQpDob => "`exact-qp` with A + d-hat",
             ControllerKind::LqrDob => "`lqr` with the disturbance feedforward -d-hat / b",
             ControllerKind::MpcDob => "offset-free `mpc`: the prediction carries d-hat (the feedforward -d-hat / b)",
-            ControllerKind::PrnnAbc => "the FMU's default, the informed estimator (`rls_mode = 5`): theta2, theta3 from a Kalman filter with a prior at the model, a drifting disturbance and a jump test; d-hat as in `prnn-abc-dob` at those parameters (beyond the paper)",
-            ControllerKind::PrnnAbcDisturbanceRls => "the FMU, the disturbance RLS (`rls_mode = 3`, the earlier default): d-hat and theta2, theta3 in one RLS (beyond the paper)",
+            ControllerKind::PrnnAbc => "the FMU with the informed estimator (`rls_mode = 5`): theta2, theta3 from a Kalman filter with a prior at the model, a drifting disturbance and a jump test; d-hat as in `prnn-abc-dob` at those parameters (beyond the paper)",
+            ControllerKind::PrnnAbcDisturbanceRls => "the FMU's default, the disturbance RLS (`rls_mode = 3`): d-hat and theta2, theta3 in one RLS (beyond the paper)",
             ControllerKind::PrnnAbcRobust => "the FMU, robust RLS (`rls_mode = 2`: theta1 fixed, box projection, bounded covariance), no d-hat",
             ControllerKind::PrnnAbcPaperRls => "the FMU, the paper's RLS (`rls_mode = 1`, eq. 36-40 as corrected by ERRATA 14-16), no d-hat",
         };
@@ -1716,7 +1716,7 @@ fn claims(w: &mut String, d: &Data, cites: &mut Cites) {
         );
         let _ = writeln!(
             w,
-            "**Adaptation.** Over the robustness sample the share balanced within 5 s is {a} % with the informed estimator (the FMU's default, beyond the paper), {a3} % with the disturbance RLS it replaced, {b} % with the robust RLS and {c} % with the paper's RLS, which is structurally near-degenerate and drifts to non-physical estimates under a disturbance (ERRATA B.7, 14-16). Whether the estimates themselves come closer to the truth is measured by `prnn-cosim estimator-sweep` (the README's estimator section), not here.\n"
+            "**Adaptation.** Over the robustness sample the share balanced within 5 s is {a} % with the informed estimator (beyond the paper), {a3} % with the disturbance RLS (the FMU's default), {b} % with the robust RLS and {c} % with the paper's RLS, which is structurally near-degenerate and drifts to non-physical estimates under a disturbance (ERRATA B.7, 14-16). Whether the estimates themselves come closer to the truth is measured by `prnn-cosim estimator-sweep` (the README's estimator section), not here.\n"
         );
     }
 }
