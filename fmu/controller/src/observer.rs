@@ -65,7 +65,7 @@ pub fn update(
 
 /// A disturbance observer: the random-walk estimate `d-hat` (rad/s^2) of the lumped
 /// disturbance entering `x2'`, exactly as the disturbance RLS (`rls_mode = 3`) forms it, with
-/// `theta` held at the model ([`RlsMode::DisturbanceOnly`]; the informed default runs the same
+/// `theta` held at the model ([`RlsMode::DisturbanceOnly`]; the informed mode runs the same
 /// update for the law's `d-hat`).
 ///
 /// Feed it every communication point in order with [`DisturbanceObserver::observe`]: the
