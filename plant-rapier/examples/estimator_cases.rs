@@ -21,7 +21,12 @@ const MODES: [(RlsMode, &str); 4] = [
 ];
 
 fn run(case: EstimatorCase, mode: RlsMode, rapier: bool) -> CaseRun {
-    let mut plant: Box<dyn Plant> = if rapier {
+    run_case(case, case.params(mode), plant_for(case, rapier).as_mut())
+}
+
+/// The default plant at the case's initial state: rapier's or the analytic one.
+fn plant_for(case: EstimatorCase, rapier: bool) -> Box<dyn Plant> {
+    if rapier {
         Box::new(RapierCartPole::new(
             ModelParams::default(),
             case.initial_state(),
@@ -33,8 +38,7 @@ fn run(case: EstimatorCase, mode: RlsMode, rapier: bool) -> CaseRun {
             case.initial_state(),
             4,
         ))
-    };
-    run_case(case, case.params(mode), plant.as_mut())
+    }
 }
 
 /// The largest `|x1 rapier - x1 analytic|` in rad over `case` with estimator `mode` (no noise
@@ -44,19 +48,7 @@ fn plant_difference(case: EstimatorCase, mode: RlsMode) -> f64 {
     params.acceleration_source = prnn_abc::AccelerationSource::FiniteDifference;
     let mut runs: [Vec<f64>; 2] = [Vec::new(), Vec::new()];
     for (i, rapier) in [false, true].into_iter().enumerate() {
-        let mut plant: Box<dyn Plant> = if rapier {
-            Box::new(RapierCartPole::new(
-                ModelParams::default(),
-                case.initial_state(),
-                RapierSettings::default(),
-            ))
-        } else {
-            Box::new(AnalyticPlant::new(
-                ModelParams::default(),
-                case.initial_state(),
-                4,
-            ))
-        };
+        let mut plant = plant_for(case, rapier);
         let mut c = prnn_abc::Controller::new(params).expect("valid parameters");
         let reference = case.reference();
         prnn_abc::sim::run_closed_loop(

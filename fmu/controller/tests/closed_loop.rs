@@ -2,6 +2,7 @@
 //! adaptation requirements of the project. Every adaptation test also runs the same case without
 //! adaptation, so it fails if the estimator does nothing.
 
+use prnn_abc::identification::NoisyAcceleration;
 use prnn_abc::model::{CartPoleState, ModelParams, PoleState};
 use prnn_abc::plant::{AnalyticPlant, Plant};
 use prnn_abc::rls::RlsMode;
@@ -21,60 +22,6 @@ struct Run {
     final_mean_s1: f64,
 }
 
-/// The analytic plant with Gaussian noise of standard deviation `sd` (rad/s^2) on its measured
-/// acceleration, from a fixed-seed SplitMix64 generator.
-struct NoisyAcceleration {
-    plant: AnalyticPlant,
-    sd: f64,
-    seed: u64,
-    noise: f64,
-}
-
-impl NoisyAcceleration {
-    fn next_uniform(&mut self) -> f64 {
-        self.seed = self.seed.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.seed;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^= z >> 31;
-        ((z >> 11) as f64 + 0.5) / (1u64 << 53) as f64
-    }
-
-    fn draw(&mut self) {
-        // Box-Muller.
-        let (a, b) = (self.next_uniform(), self.next_uniform());
-        self.noise = self.sd * (-2.0 * a.ln()).sqrt() * (std::f64::consts::TAU * b).cos();
-    }
-}
-
-impl Plant for NoisyAcceleration {
-    fn set_force(&mut self, u: f64) {
-        self.plant.set_force(u);
-    }
-    fn set_disturbance(&mut self, d: f64) {
-        self.plant.set_disturbance(d);
-    }
-    fn step(&mut self, h: f64) {
-        self.plant.step(h);
-        self.draw();
-    }
-    fn x1(&self) -> f64 {
-        self.plant.x1()
-    }
-    fn x2(&self) -> f64 {
-        self.plant.x2()
-    }
-    fn x2_dot(&self) -> f64 {
-        self.plant.x2_dot() + self.noise
-    }
-    fn cart_position(&self) -> f64 {
-        self.plant.cart_position()
-    }
-    fn cart_velocity(&self) -> f64 {
-        self.plant.cart_velocity()
-    }
-}
-
 fn run_noisy(
     params: ControllerParams,
     plant_params: ModelParams,
@@ -89,13 +36,8 @@ fn run_noisy(
         x1: x1_0,
         ..CartPoleState::default()
     };
-    let mut plant = NoisyAcceleration {
-        plant: AnalyticPlant::new(plant_params, x0, 4),
-        sd: noise_sd,
-        seed: 2024,
-        noise: 0.0,
-    };
-    plant.draw();
+    // Gaussian noise of standard deviation `noise_sd` (rad/s^2) on the measured acceleration.
+    let mut plant = NoisyAcceleration::new(AnalyticPlant::new(plant_params, x0, 4), noise_sd, 2024);
     let mut acc = MetricsAccumulator::new(H, 5.0, (params.u_min, params.u_max));
     let mut physical = true;
     let mut final_theta = params.model.theta();
