@@ -26,7 +26,7 @@
 
 use crate::backstepping::{self, BacksteppingTerms, Reference};
 use crate::error::{ParamError, Rule};
-use crate::model::{a_from_theta, b_from_theta, ModelParams, PoleState, Theta};
+use crate::model::{a_b_from_theta, ModelParams, PoleState, Theta};
 pub use crate::observer::{AccelerationSource, Sample};
 use crate::prnn;
 use crate::qp::Qp;
@@ -275,11 +275,9 @@ impl Controller {
         let theta = &self.rls.theta;
         // A-hat + d-hat: the disturbance estimate (0 outside the disturbance mode) enters the
         // law where the plant's d enters x2' (beyond the paper).
-        let a = saturate(
-            a_from_theta(theta, p.model.g, x) + self.rls.d_hat,
-            TERM_LIMIT,
-        );
-        let b = saturate(b_from_theta(theta, x), TERM_LIMIT);
+        let (a, b) = a_b_from_theta(theta, p.model.g, x);
+        let a = saturate(a + self.rls.d_hat, TERM_LIMIT);
+        let b = saturate(b, TERM_LIMIT);
         let mut terms = backstepping::terms(inputs.x1, inputs.x2, &inputs.reference, a, p.c1, p.c2);
         terms.e = saturate(terms.e, TERM_LIMIT);
         (terms, Qp::new(b, terms.e, p.t, p.r, p.u_min, p.u_max))

@@ -131,8 +131,8 @@ fn upright_is_an_equilibrium_and_a_constant_force_accelerates_the_cart() {
 
 #[test]
 fn the_fused_derivative_equals_the_separate_terms_to_the_bit() {
-    // Dynamics (what the RK4 plant evaluates) against pole_acceleration and cart_acceleration,
-    // which compute A, B and the cart's momentum balance each on its own, over many states,
+    // Dynamics (what the RK4 plant evaluates) against pole_acceleration, A + B u + d and
+    // cart_acceleration, which computes the cart's momentum balance on its own, over many states,
     // forces, disturbances and models (a deterministic sweep, no random seed to pass).
     let models = [
         ModelParams::default(),
@@ -159,8 +159,42 @@ fn the_fused_derivative_equals_the_separate_terms_to_the_bit() {
             let vc_dot = p.cart_acceleration(pole, x2_dot, u);
             let der = fused.derivative(&x, u, d);
             assert_eq!(der.x2.to_bits(), x2_dot.to_bits(), "x2' at {x:?}");
+            // The one-division form is A + B u + d (paper eq. 3) to rounding.
+            let (a, b) = (p.a(pole), p.b(pole));
+            let scale = a.abs() + (b * u).abs() + d.abs();
+            assert!(
+                (x2_dot - (a + b * u + d)).abs() <= 4.0 * f64::EPSILON * scale,
+                "x2' = {x2_dot} against A + B u + d = {} at {x:?}",
+                a + b * u + d
+            );
             assert_eq!(der.vc.to_bits(), vc_dot.to_bits(), "vc' at {x:?}");
             assert_eq!((der.x1, der.xc), (x.x2, x.vc));
         }
+    }
+}
+
+#[test]
+fn the_laws_a_and_b_together_equal_each_on_its_own_to_the_bit() {
+    // a_b_from_theta (one sin_cos, one denominator: what the law evaluates every period) against
+    // a_from_theta and b_from_theta over angles around the circle, rates and estimates.
+    use prnn_abc::model::{a_b_from_theta, a_from_theta, b_from_theta};
+    for i in 0..5000 {
+        let k = f64::from(i);
+        let x = PoleState {
+            x1: (k * 0.37).sin() * 3.5,
+            x2: (k * 0.11).cos() * 8.0,
+        };
+        let theta = prnn_abc::model::Theta::new(
+            0.05 + 0.4 * (k * 0.013).sin().abs(),
+            0.5 + 4.0 * (k * 0.017).cos().abs(),
+            0.2 + 9.0 * (k * 0.019).sin().abs(),
+        );
+        let (a, b) = a_b_from_theta(&theta, 9.8, x);
+        assert_eq!(
+            a.to_bits(),
+            a_from_theta(&theta, 9.8, x).to_bits(),
+            "A at {x:?}"
+        );
+        assert_eq!(b.to_bits(), b_from_theta(&theta, x).to_bits(), "B at {x:?}");
     }
 }

@@ -18,7 +18,7 @@ use prnn_abc::ParamError;
 #[derive(Debug, Clone, Copy)]
 pub enum Access {
     /// A Real input.
-    Input(fn(&mut Inputs) -> &mut f64),
+    Input(Input),
     /// A Real parameter.
     Param(fn(&mut ControllerParams) -> &mut f64),
     /// An Integer parameter holding an enumeration.
@@ -27,6 +27,40 @@ pub enum Access {
     Output(fn(&Outputs) -> f64),
     /// The independent variable `time`, which the FMI layer serves from the instance's time.
     Time,
+}
+
+/// The Real inputs. A match here, rather than a function pointer per row, lets the setter of
+/// every communication point inline its writes (measured: 56 of the 1,850 instructions of a
+/// period through the C ABI).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Input {
+    /// `x1`, the pole angle in rad.
+    X1,
+    /// `x2`, the pole angular velocity in rad/s.
+    X2,
+    /// `x2_dot`, the measured angular acceleration in rad/s^2.
+    X2Dot,
+    /// `x1d`, the reference angle in rad.
+    X1d,
+    /// `x1d_dot`, its first derivative in rad/s.
+    X1dDot,
+    /// `x1d_ddot`, its second derivative in rad/s^2.
+    X1dDdot,
+}
+
+impl Input {
+    /// The field of `inputs` this input is held in.
+    #[inline]
+    pub fn of(self, inputs: &mut Inputs) -> &mut f64 {
+        match self {
+            Input::X1 => &mut inputs.x1,
+            Input::X2 => &mut inputs.x2,
+            Input::X2Dot => &mut inputs.x2_dot,
+            Input::X1d => &mut inputs.reference.x1d,
+            Input::X1dDot => &mut inputs.reference.x1d_dot,
+            Input::X1dDdot => &mut inputs.reference.x1d_ddot,
+        }
+    }
 }
 
 /// The Integer parameters.
@@ -191,17 +225,17 @@ const fn hi(l: Limit) -> Option<f64> {
 /// The variable table of PrnnAbc.
 pub static VARIABLES: [Variable<Access>; 43] = [
     // Inputs, held over [t, t+h].
-    var!("x1", 0, Real, Input, Continuous, Some("rad"), N, N, &[], Access::Input(|i| &mut i.x1),
+    var!("x1", 0, Real, Input, Continuous, Some("rad"), N, N, &[], Access::Input(Input::X1),
         "Pole angle from upright, counter-clockwise positive (positive leans the top towards -x)"),
-    var!("x2", 1, Real, Input, Continuous, Some("rad/s"), N, N, &[], Access::Input(|i| &mut i.x2),
+    var!("x2", 1, Real, Input, Continuous, Some("rad/s"), N, N, &[], Access::Input(Input::X2),
         "Pole angular velocity"),
-    var!("x2_dot", 2, Real, Input, Continuous, Some("rad/s2"), N, N, &[], Access::Input(|i| &mut i.x2_dot),
+    var!("x2_dot", 2, Real, Input, Continuous, Some("rad/s2"), N, N, &[], Access::Input(Input::X2Dot),
         "Measured pole angular acceleration under the force of the last step; used only when acceleration_source = 1"),
-    var!("x1d", 3, Real, Input, Continuous, Some("rad"), N, N, &[], Access::Input(|i| &mut i.reference.x1d),
+    var!("x1d", 3, Real, Input, Continuous, Some("rad"), N, N, &[], Access::Input(Input::X1d),
         "Reference pole angle"),
-    var!("x1d_dot", 4, Real, Input, Continuous, Some("rad/s"), N, N, &[], Access::Input(|i| &mut i.reference.x1d_dot),
+    var!("x1d_dot", 4, Real, Input, Continuous, Some("rad/s"), N, N, &[], Access::Input(Input::X1dDot),
         "First derivative of the reference"),
-    var!("x1d_ddot", 5, Real, Input, Continuous, Some("rad/s2"), N, N, &[], Access::Input(|i| &mut i.reference.x1d_ddot),
+    var!("x1d_ddot", 5, Real, Input, Continuous, Some("rad/s2"), N, N, &[], Access::Input(Input::X1dDdot),
         "Second derivative of the reference"),
     // Outputs.
     var!("u", 10, Real, Output, Continuous, Some("N"), N, N, FORCE_DEPS, Access::Output(|o| o.u),
@@ -469,7 +503,7 @@ impl CoSimModel for PrnnAbcModel {
     #[inline]
     fn get_real(&mut self, var: &Variable<Access>) -> Result<f64, ModelError> {
         match var.access {
-            Access::Input(f) => Ok(*f(&mut self.inputs.clone())),
+            Access::Input(i) => Ok(*i.of(&mut self.inputs.clone())),
             Access::Param(f) => Ok(*f(&mut self.params.clone())),
             Access::Output(f) => Ok(f(self.outputs()?)),
             Access::IntParam(_) => Err(ModelError(format!("{} is not a Real", var.name))),
@@ -483,7 +517,7 @@ impl CoSimModel for PrnnAbcModel {
     #[inline]
     fn set_real(&mut self, var: &Variable<Access>, value: f64) {
         match var.access {
-            Access::Input(f) => *f(&mut self.inputs) = value,
+            Access::Input(i) => *i.of(&mut self.inputs) = value,
             Access::Param(f) => *f(&mut self.params) = value,
             // The layer never sets outputs, time or integers through this.
             Access::Output(_) | Access::IntParam(_) | Access::Time => return,
