@@ -198,3 +198,55 @@ fn the_laws_a_and_b_together_equal_each_on_its_own_to_the_bit() {
         assert_eq!(b.to_bits(), b_from_theta(&theta, x).to_bits(), "B at {x:?}");
     }
 }
+
+#[test]
+fn two_plants_stepped_together_give_each_plants_own_steps_to_the_bit() {
+    // AnalyticPlant::step_pair (what the sweep's lockstep runs use) against Plant::step of each
+    // plant alone: two models, forces and disturbances that differ, and plants with different
+    // substeps (stepped one after the other).
+    let other = ModelParams {
+        m_c: 2.5,
+        m: 0.3,
+        l: 0.9,
+        ..ModelParams::default()
+    };
+    for (sa, sb) in [(4, 4), (1, 1), (4, 2)] {
+        let x0 = |x1: f64| CartPoleState {
+            x1,
+            x2: -0.3,
+            xc: 0.1,
+            vc: 0.0,
+        };
+        let mut alone = [
+            AnalyticPlant::new(ModelParams::default(), x0(0.2), sa),
+            AnalyticPlant::new(other, x0(-0.35), sb),
+        ];
+        let mut together = alone.clone();
+        for k in 0..5000 {
+            let t = f64::from(k) * 1e-3;
+            for (i, plant) in alone.iter_mut().chain(together.iter_mut()).enumerate() {
+                let i = i % 2;
+                let x = plant.state();
+                // A stabilising feedback, so the runs stay in the range of interest.
+                let u = -(40.0 * x.x1 + 8.0 * x.x2) + 2.0 * (t * (1.0 + i as f64)).sin();
+                plant.set_force(u);
+                plant.set_disturbance(0.5 * (3.0 * t).cos() * i as f64);
+            }
+            for plant in &mut alone {
+                plant.step(1e-3);
+            }
+            let [a, b] = &mut together;
+            AnalyticPlant::step_pair(a, b, 1e-3);
+            for (p, q) in alone.iter().zip(&together) {
+                let (x, y) = (p.state(), q.state());
+                for (v, w) in [(x.x1, y.x1), (x.x2, y.x2), (x.xc, y.xc), (x.vc, y.vc)] {
+                    assert_eq!(v.to_bits(), w.to_bits(), "substeps {sa}, {sb} at step {k}");
+                }
+            }
+        }
+        assert!(
+            alone.iter().all(|p| p.state().x1.abs() < 1.0),
+            "the runs stayed up"
+        );
+    }
+}

@@ -6,13 +6,15 @@
 //! scenario's [`MeasurementSpec`] the controller sees the plant's state through a sensor (noise,
 //! a delay of whole steps); the figures are always those of the true state.
 
+use crate::controllers::ControlLaw;
 use crate::controllers::{make_law, Command, ControllerKind, Measurement};
 use crate::fmi_import::Fmu;
-use crate::run::make_plant;
+use crate::run::{analytic_plant, make_plant};
 use crate::scenario::{MeasurementSpec, PlantKind, Scenario, StartValue};
 use anyhow::{Context, Result};
 use prnn_abc::backstepping::Reference;
 use prnn_abc::model::CartPoleState;
+use prnn_abc::plant::{AnalyticPlant, Plant};
 use prnn_abc::sim::MetricsAccumulator;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -128,48 +130,187 @@ pub fn evaluate(
     stop_on_fall: bool,
     observe: &mut dyn FnMut(&Sample),
 ) -> Result<Outcome> {
-    let mut plant = make_plant(scenario, plant);
-    let h = scenario.step_size;
-    let steps = scenario.steps();
-    // The measured acceleration costs a model evaluation per period; only an estimator with
-    // `acceleration_source = 1` reads it (the FMU's, a baseline's disturbance observer), every
-    // other controller gets 0.
-    let wants_x2_dot = (kind.rls_mode().is_some() || kind.estimates_disturbance())
-        && match scenario.controller.get("acceleration_source") {
-            Some(StartValue::Integer(1)) => true,
-            Some(StartValue::Item(name)) => name == "measured",
-            _ => false,
-        };
-    let measure = |plant: &dyn prnn_abc::Plant, t: f64| Measurement {
-        t,
-        state: plant.state(),
-        x2_dot: if wants_x2_dot { plant.x2_dot() } else { 0.0 },
-        reference: scenario.reference.at(t),
-    };
-    let mut sensor = Sensor::new(&scenario.measurement);
-    let bounds = crate::controllers::BaselineSettings::of(scenario)?;
-    let (u_min, u_max) = (bounds.u_min, bounds.u_max);
-    let first = sensor.read(measure(plant.as_ref(), 0.0));
-    let mut law = make_law(kind, fmu, scenario, &first)
-        .with_context(|| format!("setting up {}", kind.name()))?;
-    let mut first = Some(first);
-    let mut acc = MetricsAccumulator::new(h, 5.0, (u_min, u_max));
-    let mut outside = 0.0;
-    let mut fell = false;
-    let mut last_unbalanced: Option<f64> = None;
-    let mut periods = 0;
-    let mut t_end = 0.0;
-    for k in 0..=steps {
+    let mut trial = Trial::new(kind, fmu, scenario, plant, stop_on_fall)?;
+    while trial.control(observe)? {
+        trial.plant.step(trial.h);
+        trial.advance()?;
+    }
+    Ok(trial.outcome())
+}
+
+/// Runs two evaluations (as [`evaluate`] each, with nothing observed) in lockstep, period by
+/// period, and steps their plants together where both are analytic with the same substeps
+/// ([`AnalyticPlant::step_pair`]): the two integrators' chains of dependent operations then
+/// overlap in the processor. Every figure is the one [`evaluate`] gives for each run alone, to
+/// the bit; one run that ends first leaves the other to go on alone.
+pub fn evaluate_pair(
+    first: (ControllerKind, &Scenario, PlantKind),
+    second: (ControllerKind, &Scenario, PlantKind),
+    fmu: Option<&Fmu>,
+    stop_on_fall: bool,
+) -> Result<(Outcome, Outcome)> {
+    let mut a = Trial::new(first.0, fmu, first.1, first.2, stop_on_fall)?;
+    let mut b = Trial::new(second.0, fmu, second.1, second.2, stop_on_fall)?;
+    let mut a_on = true;
+    let mut b_on = true;
+    while a_on || b_on {
+        a_on = a_on && a.control(&mut |_| {})?;
+        b_on = b_on && b.control(&mut |_| {})?;
+        match (a_on, b_on, &mut a.plant, &mut b.plant) {
+            (true, true, TrialPlant::Analytic(pa), TrialPlant::Analytic(pb)) if a.h == b.h => {
+                AnalyticPlant::step_pair(pa, pb, a.h);
+            }
+            _ => {
+                if a_on {
+                    a.plant.step(a.h);
+                }
+                if b_on {
+                    b.plant.step(b.h);
+                }
+            }
+        }
+        if a_on {
+            a.advance()?;
+        }
+        if b_on {
+            b.advance()?;
+        }
+    }
+    Ok((a.outcome(), b.outcome()))
+}
+
+/// The plant of a [`Trial`]: the analytic plant by value, so that two trials can step theirs
+/// together, any other behind the [`Plant`] interface.
+enum TrialPlant {
+    /// The analytic model (RK4).
+    Analytic(AnalyticPlant),
+    /// Any other plant.
+    Other(Box<dyn Plant>),
+}
+
+impl TrialPlant {
+    fn new(scenario: &Scenario, kind: PlantKind) -> Self {
+        match kind {
+            PlantKind::Analytic => Self::Analytic(analytic_plant(scenario)),
+            PlantKind::Rapier => Self::Other(make_plant(scenario, kind)),
+        }
+    }
+
+    fn get(&self) -> &dyn Plant {
+        match self {
+            Self::Analytic(p) => p,
+            Self::Other(p) => p.as_ref(),
+        }
+    }
+
+    fn step(&mut self, h: f64) {
+        match self {
+            Self::Analytic(p) => p.step(h),
+            Self::Other(p) => p.step(h),
+        }
+    }
+
+    fn set_inputs(&mut self, u: f64, d: f64) {
+        match self {
+            Self::Analytic(p) => {
+                p.set_force(u);
+                p.set_disturbance(d);
+            }
+            Self::Other(p) => {
+                p.set_force(u);
+                p.set_disturbance(d);
+            }
+        }
+    }
+}
+
+/// One evaluation in progress: the plant, the law, the sensor and the figures so far.
+struct Trial<'a> {
+    kind: ControllerKind,
+    scenario: &'a Scenario,
+    plant: TrialPlant,
+    law: Box<dyn ControlLaw + 'a>,
+    sensor: Sensor,
+    /// The first measurement, which the law was set up with and sees at `t = 0`.
+    first: Option<Measurement>,
+    wants_x2_dot: bool,
+    stop_on_fall: bool,
+    h: f64,
+    steps: u64,
+    u_min: f64,
+    u_max: f64,
+    acc: MetricsAccumulator,
+    outside: f64,
+    fell: bool,
+    last_unbalanced: Option<f64>,
+    periods: u64,
+    t_end: f64,
+    /// The index of the next communication point.
+    k: u64,
+}
+
+impl<'a> Trial<'a> {
+    fn new(
+        kind: ControllerKind,
+        fmu: Option<&'a Fmu>,
+        scenario: &'a Scenario,
+        plant: PlantKind,
+        stop_on_fall: bool,
+    ) -> Result<Self> {
+        let plant = TrialPlant::new(scenario, plant);
+        let h = scenario.step_size;
+        // The measured acceleration costs a model evaluation per period; only an estimator with
+        // `acceleration_source = 1` reads it (the FMU's, a baseline's disturbance observer),
+        // every other controller gets 0.
+        let wants_x2_dot = (kind.rls_mode().is_some() || kind.estimates_disturbance())
+            && match scenario.controller.get("acceleration_source") {
+                Some(StartValue::Integer(1)) => true,
+                Some(StartValue::Item(name)) => name == "measured",
+                _ => false,
+            };
+        let mut sensor = Sensor::new(&scenario.measurement);
+        let bounds = crate::controllers::BaselineSettings::of(scenario)?;
+        let first = sensor.read(measure(plant.get(), scenario, wants_x2_dot, 0.0));
+        let law = make_law(kind, fmu, scenario, &first)
+            .with_context(|| format!("setting up {}", kind.name()))?;
+        Ok(Self {
+            kind,
+            scenario,
+            plant,
+            law,
+            sensor,
+            first: Some(first),
+            wants_x2_dot,
+            stop_on_fall,
+            h,
+            steps: scenario.steps(),
+            u_min: bounds.u_min,
+            u_max: bounds.u_max,
+            acc: MetricsAccumulator::new(h, 5.0, (bounds.u_min, bounds.u_max)),
+            outside: 0.0,
+            fell: false,
+            last_unbalanced: None,
+            periods: 0,
+            t_end: 0.0,
+            k: 0,
+        })
+    }
+
+    /// The communication point `k h`: measures, asks the law, records the figures and sets the
+    /// plant's inputs. Returns whether the plant is to be stepped (the run goes on).
+    fn control(&mut self, observe: &mut dyn FnMut(&Sample)) -> Result<bool> {
+        let (k, h) = (self.k, self.h);
         let t = k as f64 * h;
-        let m = measure(plant.as_ref(), t);
-        let seen = match first.take() {
+        let m = measure(self.plant.get(), self.scenario, self.wants_x2_dot, t);
+        let seen = match self.first.take() {
             Some(seen) => seen,
-            None => sensor.read(m),
+            None => self.sensor.read(m),
         };
-        let command = law
+        let command = self
+            .law
             .control(&seen)
-            .with_context(|| format!("{} at t = {t} s", kind.name()))?;
-        let disturbance = scenario.disturbance.at(t);
+            .with_context(|| format!("{} at t = {t} s", self.kind.name()))?;
+        let disturbance = self.scenario.disturbance.at(t);
         observe(&Sample {
             t,
             reference: m.reference,
@@ -178,55 +319,78 @@ pub fn evaluate(
             command,
         });
         let error = m.state.x1 - m.reference.x1d;
-        acc.add(t, error, m.state.x1, command.u);
-        if command.u_raw < u_min - BOUND_TOLERANCE
-            || command.u_raw > u_max + BOUND_TOLERANCE
+        self.acc.add(t, error, m.state.x1, command.u);
+        if command.u_raw < self.u_min - BOUND_TOLERANCE
+            || command.u_raw > self.u_max + BOUND_TOLERANCE
             || command.u_raw.is_nan()
         {
-            outside += h;
+            self.outside += h;
         }
         if error.abs() > BALANCE_BAND || !error.is_finite() {
-            last_unbalanced = Some(t);
+            self.last_unbalanced = Some(t);
         }
-        t_end = t;
+        self.t_end = t;
         let state_finite = [m.state.x1, m.state.x2].iter().all(|v| v.is_finite());
         if m.state.x1.abs() >= FALL_ANGLE || !state_finite {
-            fell = true;
-            if stop_on_fall {
-                break;
+            self.fell = true;
+            if self.stop_on_fall {
+                return Ok(false);
             }
         }
-        if k == steps {
-            break;
+        if k == self.steps {
+            return Ok(false);
         }
-        plant.set_force(command.u);
-        plant.set_disturbance(disturbance);
-        plant.step(h);
-        law.advance(t, h)
-            .with_context(|| format!("{} at t = {t} s", kind.name()))?;
-        periods += 1;
+        self.plant.set_inputs(command.u, disturbance);
+        Ok(true)
     }
-    let metrics = acc.finish(t_end);
-    let balance_time = match last_unbalanced {
-        _ if fell => f64::INFINITY,
-        None => 0.0,
-        Some(t) if t >= t_end => f64::INFINITY,
-        Some(t) => t + h,
-    };
-    Ok(Outcome {
-        fell,
-        settling_time: if fell {
-            f64::INFINITY
-        } else {
-            metrics.settling_time
-        },
-        overshoot_percent: metrics.overshoot_percent,
-        max_abs_u: metrics.max_abs_u,
-        time_outside_bound: outside,
-        rms_error_after_5s: metrics.rms_error,
-        integral_u2: metrics.integral_u2,
-        max_abs_x1: metrics.max_abs_x1,
-        balance_time,
-        periods,
-    })
+
+    /// After the plant's step: advances the law from the point of [`Trial::control`].
+    fn advance(&mut self) -> Result<()> {
+        let t = self.k as f64 * self.h;
+        self.law
+            .advance(t, self.h)
+            .with_context(|| format!("{} at t = {t} s", self.kind.name()))?;
+        self.periods += 1;
+        self.k += 1;
+        Ok(())
+    }
+
+    /// The figures of the run.
+    fn outcome(self) -> Outcome {
+        let (fell, h, t_end) = (self.fell, self.h, self.t_end);
+        let metrics = self.acc.finish(t_end);
+        let balance_time = match self.last_unbalanced {
+            _ if fell => f64::INFINITY,
+            None => 0.0,
+            Some(t) if t >= t_end => f64::INFINITY,
+            Some(t) => t + h,
+        };
+        Outcome {
+            fell,
+            settling_time: if fell {
+                f64::INFINITY
+            } else {
+                metrics.settling_time
+            },
+            overshoot_percent: metrics.overshoot_percent,
+            max_abs_u: metrics.max_abs_u,
+            time_outside_bound: self.outside,
+            rms_error_after_5s: metrics.rms_error,
+            integral_u2: metrics.integral_u2,
+            max_abs_x1: metrics.max_abs_x1,
+            balance_time,
+            periods: self.periods,
+        }
+    }
+}
+
+/// What the controller would see of `plant` at `t` without a sensor: the state, the
+/// acceleration if it is read, the reference.
+fn measure(plant: &dyn Plant, scenario: &Scenario, wants_x2_dot: bool, t: f64) -> Measurement {
+    Measurement {
+        t,
+        state: plant.state(),
+        x2_dot: if wants_x2_dot { plant.x2_dot() } else { 0.0 },
+        reference: scenario.reference.at(t),
+    }
 }

@@ -59,25 +59,33 @@ impl RunResult {
 
 /// The plant of `kind` for `scenario`.
 pub fn make_plant(scenario: &Scenario, kind: PlantKind) -> Box<dyn Plant> {
+    match kind {
+        PlantKind::Analytic => Box::new(analytic_plant(scenario)),
+        PlantKind::Rapier => Box::new(RapierCartPole::new(
+            scenario.plant.params.model(),
+            initial_state(scenario),
+            scenario.plant.rapier.settings(),
+        )),
+    }
+}
+
+/// The analytic plant of `scenario` (its model, initial state and RK4 substeps).
+pub fn analytic_plant(scenario: &Scenario) -> AnalyticPlant {
+    AnalyticPlant::new(
+        scenario.plant.params.model(),
+        initial_state(scenario),
+        scenario.plant.analytic_substeps,
+    )
+}
+
+/// The initial state of `scenario`'s plant.
+fn initial_state(scenario: &Scenario) -> CartPoleState {
     let i = scenario.initial;
-    let x0 = CartPoleState {
+    CartPoleState {
         x1: i.x1,
         x2: i.x2,
         xc: i.xc,
         vc: i.vc,
-    };
-    let params = scenario.plant.params.model();
-    match kind {
-        PlantKind::Analytic => Box::new(AnalyticPlant::new(
-            params,
-            x0,
-            scenario.plant.analytic_substeps,
-        )),
-        PlantKind::Rapier => Box::new(RapierCartPole::new(
-            params,
-            x0,
-            scenario.plant.rapier.settings(),
-        )),
     }
 }
 

@@ -42,7 +42,7 @@
 //! one controller only when the number of controllers divides `N`.
 
 use crate::controllers::ControllerKind;
-use crate::evaluate::{evaluate, Outcome};
+use crate::evaluate::{evaluate, evaluate_pair, Outcome};
 use crate::fmi_import::Fmu;
 use crate::scenario::{
     DisturbanceKind, DisturbanceSpec, Initial, MeasurementSpec, PlantKind, PlantSpec,
@@ -770,22 +770,46 @@ pub fn run_ids(
         pool = pool.num_threads(n);
     }
     let pool = pool.build()?;
-    pool.install(|| {
-        ids.par_iter()
-            .map(|&id| {
-                let values = sweep.values(id);
-                // The scenario of the run, its noise seeded from the draw.
-                let (kind, plant, scenario) =
-                    sweep.scenario(id).with_context(|| format!("run {id}"))?;
-                let o = evaluate(kind, fmu, &scenario, plant, true, &mut |_| {})
-                    .with_context(|| format!("run {id}"))?;
+    // Runs go in pairs, each pair in lockstep on one thread (evaluate_pair: the two plants'
+    // integrators overlap in the processor); every run's figures are those it gives alone.
+    let pairs: Vec<RunOutcomes> = pool.install(|| {
+        ids.par_chunks(2)
+            .map(|pair| {
+                let runs = pair
+                    .iter()
+                    .map(|&id| {
+                        // The scenario of the run, its noise seeded from the draw.
+                        let (kind, plant, scenario) =
+                            sweep.scenario(id).with_context(|| format!("run {id}"))?;
+                        Ok((id, kind, plant, scenario))
+                    })
+                    .collect::<Result<Vec<_>>>()?;
+                let outcomes = match runs.as_slice() {
+                    [(ia, ka, pa, sa), (ib, kb, pb, sb)] => {
+                        let (a, b) = evaluate_pair((*ka, sa, *pa), (*kb, sb, *pb), fmu, true)
+                            .with_context(|| format!("runs {ia} and {ib}"))?;
+                        vec![a, b]
+                    }
+                    runs => runs
+                        .iter()
+                        .map(|(id, kind, plant, scenario)| {
+                            evaluate(*kind, fmu, scenario, *plant, true, &mut |_| {})
+                                .with_context(|| format!("run {id}"))
+                        })
+                        .collect::<Result<Vec<_>>>()?,
+                };
                 if let Some(p) = progress {
-                    p.inc(1);
+                    p.inc(pair.len() as u64);
                 }
-                Ok((values, o))
+                Ok(pair
+                    .iter()
+                    .map(|&id| sweep.values(id))
+                    .zip(outcomes)
+                    .collect())
             })
-            .collect()
-    })
+            .collect::<Result<_>>()
+    })?;
+    Ok(pairs.into_iter().flatten().collect())
 }
 
 /// Runs `sweep` (or its shard) and writes `out/runs.csv` and `out/summary.json`.
