@@ -290,6 +290,7 @@ impl Controller {
 
     /// The outputs for `inputs` at the current state and the QP they come from, which
     /// [`Controller::step_with_qp`] takes so that a period evaluates the law once.
+    #[inline(always)]
     pub fn outputs_and_qp(&self, inputs: &Inputs) -> (Outputs, Qp) {
         let (terms, qp) = self.qp(inputs);
         let u_prnn = prnn::raw_output(self.phi, &qp);

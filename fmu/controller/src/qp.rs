@@ -16,6 +16,7 @@ pub struct Qp {
 impl Qp {
     /// The QP for input gain `b` (rad/(s^2 N)), residual `e` (rad/s^2), weights `t`, `r` and the
     /// force bounds (eq. 19-22): `P = T B E`, `Q = T B^2 + R`.
+    #[inline]
     pub fn new(b: f64, e: f64, t: f64, r: f64, u_min: f64, u_max: f64) -> Self {
         Self {
             p: t * b * e,
@@ -31,11 +32,13 @@ impl Qp {
     }
 
     /// Projection onto the box `[u_min, u_max]` (`PR_Psi` of eq. 26).
+    #[inline]
     pub fn project(&self, u: f64) -> f64 {
         u.clamp(self.u_min, self.u_max)
     }
 
     /// The exact minimiser `clip(-P/Q, u_min, u_max)` in N (ERRATA B.3).
+    #[inline]
     pub fn solution(&self) -> f64 {
         self.project(-self.p / self.q)
     }

@@ -484,19 +484,28 @@ impl Rls {
         h: f64,
     ) {
         let mode = self.params.mode;
-        let mut prior = self.cov;
-        if mode.estimates_disturbance() {
-            prior[(3, 3)] += self.params.disturbance_drift * h;
+        // The adapted block of the covariance, `block[a][b] = M[(idx[a], idx[b])]`: the rest of
+        // `M` is zero and stays so, and only the block enters the update.
+        let mut prior = [[0.0; N]; N];
+        for (a, &i) in idx.iter().enumerate() {
+            for (b, &j) in idx.iter().enumerate() {
+                prior[a][b] = self.cov[(i, j)];
+            }
+            if i == 3 && mode.estimates_disturbance() {
+                prior[a][a] += self.params.disturbance_drift * h;
+            }
         }
         let phi = [pi[0], pi[1], pi[2], pi_d];
         let mu = self.params.forgetting;
         let mut m_pi = [0.0; 4];
-        for i in idx {
+        let mut m_pi_block = [0.0; N];
+        for (a, &i) in idx.iter().enumerate() {
             let mut acc = 0.0;
-            for j in idx {
-                acc += prior[(i, j)] * phi[j];
+            for (b, &j) in idx.iter().enumerate() {
+                acc += prior[a][b] * phi[j];
             }
             m_pi[i] = acc;
+            m_pi_block[a] = acc;
         }
         // phi . m_pi associated as nalgebra's 4-vector dot, (0 + 2) + (1 + 3); the zeros of the
         // rows that are not adapted keep the bits of the full product.
@@ -506,26 +515,25 @@ impl Rls {
             return;
         }
         let mut z = [self.theta[0], self.theta[1], self.theta[2], self.d_hat];
-        let mut gain = [0.0; 4];
-        for i in idx {
-            gain[i] = m_pi[i] / denom;
-            z[i] += gain[i] * error;
+        let mut gain = [0.0; N];
+        for (a, &i) in idx.iter().enumerate() {
+            gain[a] = m_pi_block[a] / denom;
+            z[i] += gain[a] * error;
         }
         let mut theta = Theta::new(z[0], z[1], z[2]);
         let d_hat = z[3];
-        let mut cov = Matrix4::zeros();
-        for i in idx {
-            for j in idx {
-                cov[(i, j)] = (prior[(i, j)] - gain[i] * m_pi[j]) / mu;
+        let mut updated = [[0.0; N]; N];
+        for a in 0..N {
+            for b in 0..N {
+                updated[a][b] = (prior[a][b] - gain[a] * m_pi_block[b]) / mu;
             }
         }
-        let mut symmetric = Matrix4::zeros();
-        for i in idx {
-            for j in idx {
-                symmetric[(i, j)] = 0.5 * (cov[(i, j)] + cov[(j, i)]);
+        let mut cov = [[0.0; N]; N];
+        for a in 0..N {
+            for b in 0..N {
+                cov[a][b] = 0.5 * (updated[a][b] + updated[b][a]);
             }
         }
-        let mut cov = symmetric;
         if mode.projects() {
             let p = &self.params;
             theta[1] = theta[1].clamp(p.theta2_min, p.theta2_max);
@@ -533,25 +541,27 @@ impl Rls {
         }
         if mode.bounds_covariance() {
             let mut trace = 0.0;
-            for i in idx {
-                trace += cov[(i, i)];
+            for (a, row) in cov.iter().enumerate() {
+                trace += row[a];
             }
             if trace > self.max_trace() {
                 let scale = self.max_trace() / trace;
-                for i in idx {
-                    for j in idx {
-                        cov[(i, j)] *= scale;
-                    }
+                for v in cov.iter_mut().flatten() {
+                    *v *= scale;
                 }
             }
         }
-        let finite = idx
-            .iter()
-            .all(|&i| idx.iter().all(|&j| cov[(i, j)].is_finite()));
+        let finite = cov.iter().flatten().all(|v| v.is_finite());
         if theta.iter().all(|v| v.is_finite()) && d_hat.is_finite() && finite {
             self.theta = theta;
             self.d_hat = d_hat;
-            self.cov = cov;
+            // The whole matrix as before: zero outside the block.
+            self.cov = Matrix4::zeros();
+            for (a, &i) in idx.iter().enumerate() {
+                for (b, &j) in idx.iter().enumerate() {
+                    self.cov[(i, j)] = cov[a][b];
+                }
+            }
         }
     }
 }

@@ -66,20 +66,25 @@ impl Access {
 }
 
 /// The table row of value reference `vr` if `access` serves its type.
-#[inline]
+#[inline(always)]
 fn lookup_row<M: CoSimModel>(vr: u32, access: Access) -> Result<usize, ModelError> {
     M::statics()
         .row(vr)
         .filter(|&i| access.accepts(M::variables()[i].var_type))
-        .ok_or_else(|| {
-            ModelError(format!(
-                "unknown value reference {vr} for type {}",
-                access.label
-            ))
-        })
+        .ok_or_else(|| unknown_value_reference(vr, access))
 }
 
-#[inline]
+/// The error of [`lookup_row`], out of line so that the lookup itself inlines.
+#[cold]
+#[inline(never)]
+fn unknown_value_reference(vr: u32, access: Access) -> ModelError {
+    ModelError(format!(
+        "unknown value reference {vr} for type {}",
+        access.label
+    ))
+}
+
+#[inline(always)]
 fn lookup<M: CoSimModel>(
     vr: u32,
     access: Access,
@@ -241,27 +246,39 @@ pub fn set_reals<M: CoSimModel, V: Version>(
     values: &[f64],
     access: Access,
 ) -> Result<(), ModelError> {
-    let statics = M::statics();
-    let plain = vrs.len() <= 64
-        && vrs
+    const PLAIN_MAX: usize = 64;
+    if vrs.len() <= PLAIN_MAX {
+        let statics = M::statics();
+        // The rows of the batch, looked up once: for the check here and for the writes.
+        let mut rows = [0u16; PLAIN_MAX];
+        let plain = vrs
             .iter()
             .zip(values)
-            .all(|(&vr, v)| v.is_finite() && statics.real_input_row(vr).is_some());
-    if !plain {
-        return set_batch(inst, vrs, values, access, check_real, M::set_real);
-    }
-    let vars = M::variables();
-    let initialized = inst.current.state.initialized();
-    for (&vr, &value) in vrs.iter().zip(values) {
-        // Every value reference was found above.
-        if let Some(row) = statics.real_input_row(vr) {
-            inst.current.model.set_real(&vars[row], value);
-            if !initialized {
-                inst.set_since_instantiation[row] = true;
+            .zip(&mut rows)
+            .all(|((&vr, v), row)| {
+                match statics.real_input_row(vr) {
+                    // The table has fewer than u16::MAX rows (ModelStatics indexes them with u16).
+                    Some(i) if v.is_finite() => {
+                        *row = i as u16;
+                        true
+                    }
+                    _ => false,
+                }
+            });
+        if plain {
+            let vars = M::variables();
+            let initialized = inst.current.state.initialized();
+            for (&row, &value) in rows.iter().zip(values) {
+                let row = usize::from(row);
+                inst.current.model.set_real(&vars[row], value);
+                if !initialized {
+                    inst.set_since_instantiation[row] = true;
+                }
             }
+            return Ok(());
         }
     }
-    Ok(())
+    set_batch(inst, vrs, values, access, check_real, M::set_real)
 }
 
 /// Sets a batch: every value is checked first (nothing is written if one fails); inputs are then

@@ -343,27 +343,43 @@ pub fn free_instance<M: CoSimModel, V: Version>(handle: usize) {
 
 /// Checks a communication step from `t` by `h` against the instance's time `now` and its stop
 /// time: `h` finite and > 0, `t` equal to `now` (to 1e-9 relative), `t + h` not past the stop.
+/// The checks inline into every step; the messages are out of line.
+#[inline]
 pub fn check_step(now: f64, stop: Option<f64>, t: f64, h: f64) -> Result<(), ModelError> {
     if !(h.is_finite() && h > 0.0) {
-        return Err(ModelError(format!(
-            "communicationStepSize {h} must be finite and > 0"
-        )));
+        return Err(step_error(StepError::Size, now, t, h));
     }
     let tolerance = 1e-9 * now.abs().max(1.0);
     if !t.is_finite() || (t - now).abs() > tolerance {
-        return Err(ModelError(format!(
-            "currentCommunicationPoint {t} is not the FMU's current time {now}"
-        )));
+        return Err(step_error(StepError::Point, now, t, h));
     }
     if let Some(stop) = stop {
         if t + h > stop + 1e-9 * stop.abs().max(1.0) {
-            return Err(ModelError(format!(
-                "the step to {} would pass stopTime {stop}",
-                t + h
-            )));
+            return Err(step_error(StepError::Stop(stop), now, t, h));
         }
     }
     Ok(())
+}
+
+/// Which check of [`check_step`] failed.
+#[derive(Clone, Copy)]
+enum StepError {
+    Size,
+    Point,
+    Stop(f64),
+}
+
+/// The message of a failed [`check_step`].
+#[cold]
+#[inline(never)]
+fn step_error(which: StepError, now: f64, t: f64, h: f64) -> ModelError {
+    ModelError(match which {
+        StepError::Size => format!("communicationStepSize {h} must be finite and > 0"),
+        StepError::Point => {
+            format!("currentCommunicationPoint {t} is not the FMU's current time {now}")
+        }
+        StepError::Stop(stop) => format!("the step to {} would pass stopTime {stop}", t + h),
+    })
 }
 
 /// Checks the experiment's start and stop time.
