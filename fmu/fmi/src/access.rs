@@ -237,8 +237,10 @@ pub fn check_integer<A>(var: &Variable<A>, value: i64) -> Result<i32, ModelError
 /// Sets a batch of Real values (FMI 2.0 Real, FMI 3.0 Float64). A batch of finite values for
 /// Real inputs without a declared range, the batch of every communication point, is written at
 /// once (an input may be set in every state a setter is allowed in, so nothing else is to be
-/// checked); any other batch goes through [`set_batch`], which checks each value against the
-/// table and names the one it rejects.
+/// checked): after initialization straight into the model's input array if the model keeps
+/// every one of them there ([`CoSimModel::real_input_slot`]), otherwise through
+/// [`CoSimModel::set_real`]. Any other batch goes through [`set_batch`], which checks each value
+/// against the table and names the one it rejects.
 #[inline]
 pub fn set_reals<M: CoSimModel, V: Version>(
     inst: &mut Instance<M, V>,
@@ -249,6 +251,32 @@ pub fn set_reals<M: CoSimModel, V: Version>(
     const PLAIN_MAX: usize = 64;
     if vrs.len() <= PLAIN_MAX {
         let statics = M::statics();
+        if inst.current.state.initialized() {
+            // After initialization nothing is recorded per row: a batch of finite values for
+            // inputs the model keeps in its input array goes straight into that array, all
+            // checked before the first is written.
+            let mut slots = [0u16; PLAIN_MAX];
+            let direct =
+                vrs.iter()
+                    .zip(values)
+                    .zip(&mut slots)
+                    .all(|((&vr, v), slot)| match statics.real_input_slot(vr) {
+                        // ModelStatics keeps the slots below u16::MAX.
+                        Some(i) if v.is_finite() => {
+                            *slot = i as u16;
+                            true
+                        }
+                        _ => false,
+                    });
+            if direct {
+                let inputs = inst.current.model.real_inputs_mut();
+                for (&slot, &value) in slots.iter().zip(values) {
+                    // ModelStatics checked every slot against the array's length.
+                    inputs[usize::from(slot)] = value;
+                }
+                return Ok(());
+            }
+        }
         // The rows of the batch, looked up once: for the check here and for the writes.
         let mut rows = [0u16; PLAIN_MAX];
         let plain = vrs

@@ -194,6 +194,11 @@ pub struct ModelStatics {
     /// Table row of each value reference that is a Real input without a declared range
     /// (`u16::MAX` for every other): the fast path of a batch of input writes.
     real_inputs: Vec<u16>,
+    /// The slot in [`CoSimModel::real_inputs_mut`] of each value reference that is a Real input
+    /// without a declared range and that the model keeps in that array
+    /// ([`CoSimModel::real_input_slot`]; `u16::MAX` for every other): the direct path of a
+    /// batch of input writes after initialization.
+    real_input_slots: Vec<u16>,
 }
 
 impl ModelStatics {
@@ -219,10 +224,40 @@ impl ModelStatics {
                 real_inputs[v.vr as usize] = i as u16;
             }
         }
+        let mut real_input_slots = vec![u16::MAX; len];
+        let slot_count = M::new().real_inputs_mut().len();
+        for v in vars {
+            if real_inputs[v.vr as usize] == u16::MAX {
+                continue;
+            }
+            if let Some(slot) = M::real_input_slot(v) {
+                assert!(
+                    slot < slot_count && slot < usize::from(u16::MAX),
+                    "real input slot {slot} of {} is beyond the {slot_count} of real_inputs_mut",
+                    v.name
+                );
+                assert!(
+                    !real_input_slots.contains(&(slot as u16)),
+                    "real input slot {slot} is used twice"
+                );
+                real_input_slots[v.vr as usize] = slot as u16;
+            }
+        }
         Self {
             guid: compute_guid::<M>(),
             index,
             real_inputs,
+            real_input_slots,
+        }
+    }
+
+    /// The slot in [`CoSimModel::real_inputs_mut`] of value reference `vr` if it is a Real
+    /// input without a declared range that the model keeps there.
+    #[inline]
+    pub fn real_input_slot(&self, vr: u32) -> Option<usize> {
+        match self.real_input_slots.get(vr as usize) {
+            Some(&i) if i != u16::MAX => Some(usize::from(i)),
+            _ => None,
         }
     }
 
@@ -287,6 +322,25 @@ pub trait CoSimModel: Clone + Send + 'static {
     /// Writes a Real parameter or input. The layer checked that the value is finite, within the
     /// row's `[min, max]` and that the variable may be set now.
     fn set_real(&mut self, var: &Variable<Self::Access>, value: f64);
+
+    /// Where the model keeps Real input `var` in the array that
+    /// [`CoSimModel::real_inputs_mut`] hands out, if it does: a batch of Real inputs after
+    /// initialization is then written straight into that array (checked by the layer as for
+    /// [`CoSimModel::set_real`]) instead of through `set_real`, so writing slot `i` must have
+    /// the same effect as `set_real` of the variable with slot `i`. Asked once per table row
+    /// (for Real inputs without a declared range only); the slots must be distinct. `None` by
+    /// default: every input goes through `set_real`.
+    fn real_input_slot(var: &Variable<Self::Access>) -> Option<usize> {
+        let _ = var;
+        None
+    }
+
+    /// The array of Real inputs that [`CoSimModel::real_input_slot`] indexes. The layer writes
+    /// inputs into it after handing it out, so the model must take anything it computed from
+    /// them (cached outputs) as stale. Empty by default.
+    fn real_inputs_mut(&mut self) -> &mut [f64] {
+        &mut []
+    }
 
     /// Reads an Integer or Enumeration variable.
     fn get_integer(&mut self, var: &Variable<Self::Access>) -> Result<i32, ModelError>;

@@ -6,6 +6,7 @@ use fmi_export::{
     Causality, CoSimModel, EnumItem, EnumType, ModelError, ModelInfo, ModelStatics, StaticsCell,
     UnitDef, VarType, Variability, Variable,
 };
+use prnn_abc::backstepping::Reference;
 use prnn_abc::controller::{
     AccelerationSource, Controller, ControllerParams, Inputs, Outputs, PhiStart, Sample,
 };
@@ -29,38 +30,61 @@ pub enum Access {
     Time,
 }
 
-/// The Real inputs. A match here, rather than a function pointer per row, lets the setter of
-/// every communication point inline its writes (measured: 56 of the 1,850 instructions of a
-/// period through the C ABI).
+/// The Real inputs, numbered by their place in the model's input array (which is also their
+/// order in the serialized state). The FMI layer writes a communication point's batch straight
+/// into that array ([`CoSimModel::real_input_slot`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Input {
     /// `x1`, the pole angle in rad.
-    X1,
+    X1 = 0,
     /// `x2`, the pole angular velocity in rad/s.
-    X2,
+    X2 = 1,
     /// `x2_dot`, the measured angular acceleration in rad/s^2.
-    X2Dot,
+    X2Dot = 2,
     /// `x1d`, the reference angle in rad.
-    X1d,
+    X1d = 3,
     /// `x1d_dot`, its first derivative in rad/s.
-    X1dDot,
+    X1dDot = 4,
     /// `x1d_ddot`, its second derivative in rad/s^2.
-    X1dDdot,
+    X1dDdot = 5,
 }
 
 impl Input {
-    /// The field of `inputs` this input is held in.
+    /// The number of inputs.
+    pub const COUNT: usize = 6;
+
+    /// The place of this input in the model's input array.
     #[inline]
-    pub fn of(self, inputs: &mut Inputs) -> &mut f64 {
-        match self {
-            Input::X1 => &mut inputs.x1,
-            Input::X2 => &mut inputs.x2,
-            Input::X2Dot => &mut inputs.x2_dot,
-            Input::X1d => &mut inputs.reference.x1d,
-            Input::X1dDot => &mut inputs.reference.x1d_dot,
-            Input::X1dDdot => &mut inputs.reference.x1d_ddot,
-        }
+    pub const fn index(self) -> usize {
+        self as usize
     }
+}
+
+/// The inputs of the controller from the model's input array (indexed by [`Input`]).
+#[inline(always)]
+fn inputs_from(a: &[f64; Input::COUNT]) -> Inputs {
+    Inputs {
+        x1: a[Input::X1.index()],
+        x2: a[Input::X2.index()],
+        x2_dot: a[Input::X2Dot.index()],
+        reference: Reference {
+            x1d: a[Input::X1d.index()],
+            x1d_dot: a[Input::X1dDot.index()],
+            x1d_ddot: a[Input::X1dDdot.index()],
+        },
+    }
+}
+
+/// The model's input array (indexed by [`Input`]) of the controller's inputs.
+fn array_from(i: &Inputs) -> [f64; Input::COUNT] {
+    let mut a = [0.0; Input::COUNT];
+    a[Input::X1.index()] = i.x1;
+    a[Input::X2.index()] = i.x2;
+    a[Input::X2Dot.index()] = i.x2_dot;
+    a[Input::X1d.index()] = i.reference.x1d;
+    a[Input::X1dDot.index()] = i.reference.x1d_dot;
+    a[Input::X1dDdot.index()] = i.reference.x1d_ddot;
+    a
 }
 
 /// The Integer parameters.
@@ -425,8 +449,10 @@ pub static UNITS: [UnitDef; 14] = [
 pub struct PrnnAbcModel {
     /// Current parameter values (the controller's copy follows the tunable ones).
     pub params: ControllerParams,
-    /// Inputs held since the last communication point.
-    pub inputs: Inputs,
+    /// Inputs held since the last communication point, indexed by [`Input`]: the array the FMI
+    /// layer writes a batch of inputs into ([`PrnnAbcModel::inputs`] reads them as the
+    /// controller's [`Inputs`]).
+    inputs: [f64; Input::COUNT],
     /// The controller, present from the end of initialization on.
     pub controller: Option<Controller>,
     /// The outputs for the current inputs and state and the QP they come from, computed at the
@@ -440,16 +466,29 @@ fn model_error(e: ParamError) -> ModelError {
 }
 
 impl PrnnAbcModel {
+    /// The inputs held since the last communication point.
+    #[inline(always)]
+    pub fn inputs(&self) -> Inputs {
+        inputs_from(&self.inputs)
+    }
+
+    /// Holds `inputs` (as setting each input would).
+    pub fn set_inputs(&mut self, inputs: &Inputs) {
+        self.inputs = array_from(inputs);
+        self.cache = None;
+    }
+
     /// The outputs for the current inputs. Before the end of initialization they are those of a
     /// freshly initialized controller, so the parameters must be valid.
     pub fn outputs(&mut self) -> Result<&Outputs, ModelError> {
         if self.cache.is_none() {
+            let inputs = self.inputs();
             self.cache = Some(match &self.controller {
-                Some(c) => c.outputs_and_qp(&self.inputs),
+                Some(c) => c.outputs_and_qp(&inputs),
                 None => {
                     let mut c = Controller::new(self.params).map_err(model_error)?;
-                    c.initialize(&self.inputs);
-                    c.outputs_and_qp(&self.inputs)
+                    c.initialize(&inputs);
+                    c.outputs_and_qp(&inputs)
                 }
             });
         }
@@ -494,7 +533,7 @@ impl CoSimModel for PrnnAbcModel {
     fn new() -> Self {
         Self {
             params: ControllerParams::default(),
-            inputs: Inputs::default(),
+            inputs: array_from(&Inputs::default()),
             controller: None,
             cache: None,
         }
@@ -503,7 +542,7 @@ impl CoSimModel for PrnnAbcModel {
     #[inline]
     fn get_real(&mut self, var: &Variable<Access>) -> Result<f64, ModelError> {
         match var.access {
-            Access::Input(i) => Ok(*i.of(&mut self.inputs.clone())),
+            Access::Input(i) => Ok(self.inputs[i.index()]),
             Access::Param(f) => Ok(*f(&mut self.params.clone())),
             Access::Output(f) => Ok(f(self.outputs()?)),
             Access::IntParam(_) => Err(ModelError(format!("{} is not a Real", var.name))),
@@ -517,12 +556,27 @@ impl CoSimModel for PrnnAbcModel {
     #[inline]
     fn set_real(&mut self, var: &Variable<Access>, value: f64) {
         match var.access {
-            Access::Input(i) => *i.of(&mut self.inputs) = value,
+            Access::Input(i) => self.inputs[i.index()] = value,
             Access::Param(f) => *f(&mut self.params) = value,
             // The layer never sets outputs, time or integers through this.
             Access::Output(_) | Access::IntParam(_) | Access::Time => return,
         }
         self.cache = None;
+    }
+
+    #[inline]
+    fn real_input_slot(var: &Variable<Access>) -> Option<usize> {
+        match var.access {
+            Access::Input(i) => Some(i.index()),
+            _ => None,
+        }
+    }
+
+    #[inline]
+    fn real_inputs_mut(&mut self) -> &mut [f64] {
+        // The layer writes inputs into it: the outputs must be computed again.
+        self.cache = None;
+        &mut self.inputs
     }
 
     fn get_integer(&mut self, var: &Variable<Access>) -> Result<i32, ModelError> {
@@ -559,21 +613,23 @@ impl CoSimModel for PrnnAbcModel {
     fn exit_initialization(&mut self, was_set: &dyn Fn(&str) -> bool) -> Result<(), ModelError> {
         self.params.validate_blaming(was_set).map_err(model_error)?;
         let mut c = Controller::new(self.params).map_err(model_error)?;
-        c.initialize(&self.inputs);
+        c.initialize(&self.inputs());
         self.controller = Some(c);
         self.cache = None;
         Ok(())
     }
 
+    #[inline]
     fn do_step(&mut self, _t: f64, h: f64) -> Result<(), ModelError> {
         let c = self
             .controller
             .as_mut()
             .ok_or_else(|| ModelError("the model is not initialized".into()))?;
+        let inputs = inputs_from(&self.inputs);
         match &self.cache {
             // The QP the outputs at t came from: the law is evaluated once per period.
-            Some((_, qp)) => c.step_with_qp(&self.inputs, qp, h),
-            None => c.step(&self.inputs, h),
+            Some((_, qp)) => c.step_with_qp(&inputs, qp, h),
+            None => c.step(&inputs, h),
         }
         self.cache = None;
         Ok(())
@@ -583,14 +639,8 @@ impl CoSimModel for PrnnAbcModel {
         let mut w = Writer(out);
         w.u32(STATE_LAYOUT_VERSION);
         write_params(&mut w, &self.params);
-        for v in [
-            self.inputs.x1,
-            self.inputs.x2,
-            self.inputs.x2_dot,
-            self.inputs.reference.x1d,
-            self.inputs.reference.x1d_dot,
-            self.inputs.reference.x1d_ddot,
-        ] {
+        // x1, x2, x2_dot, x1d, x1d_dot, x1d_ddot: the order of [`Input`].
+        for &v in &self.inputs {
             w.f64(v);
         }
         w.bool(self.controller.is_some());
@@ -622,15 +672,8 @@ impl CoSimModel for PrnnAbcModel {
         // The parameters are taken as they were: a state saved before initialization may hold
         // values that only fmi*ExitInitializationMode judges.
         let params = read_params(&mut r)?;
-        let mut inputs = Inputs::default();
-        for f in [
-            &mut inputs.x1,
-            &mut inputs.x2,
-            &mut inputs.x2_dot,
-            &mut inputs.reference.x1d,
-            &mut inputs.reference.x1d_dot,
-            &mut inputs.reference.x1d_ddot,
-        ] {
+        let mut inputs = [0.0; Input::COUNT];
+        for f in &mut inputs {
             *f = finite(r.f64()?, "input")?;
         }
         let controller = if r.bool()? {

@@ -17,13 +17,16 @@ fn deserialize_snapshot(blob: &[u8]) -> Result<Snapshot<M>, fmi_export::ModelErr
 
 fn stepped_snapshot() -> Snapshot<M> {
     let mut model = M::new();
-    model.inputs = Inputs {
+    model.set_inputs(&Inputs {
         x1: 0.3,
         ..Inputs::default()
-    };
+    });
     model.exit_initialization(&|_| false).unwrap();
     for k in 0..20 {
-        model.inputs.x1 = 0.3 - 0.001 * k as f64;
+        model.set_inputs(&Inputs {
+            x1: 0.3 - 0.001 * k as f64,
+            ..model.inputs()
+        });
         model.do_step(k as f64 * 1e-3, 1e-3).unwrap();
     }
     Snapshot {

@@ -400,10 +400,11 @@ fn output_of(program: &Path, args: &[&std::ffi::OsStr], env: &[(&str, &str)]) ->
     Ok(String::from_utf8_lossy(&out.stdout).into_owned())
 }
 
-/// Measures, in one run, `rounds` alternating rounds of the C reference law and of the FMI 2.0
-/// FMU `fmu` through `fmu_period.c` (medians, their ratio), the fmpy loop of `dir` with `python`
-/// (if given) and the whole command `prnn-cosim sweep SWEEP --threads 1` (process start,
-/// unpacking and instantiation included) per period against it. Prints a table.
+/// Measures, in one run, `rounds` alternating rounds of the C reference law, the FMI 2.0 FMU
+/// `fmu` through `fmu_period.c`, the whole command `prnn-cosim sweep SWEEP --threads 1` (process
+/// start, unpacking and instantiation included) per period and the fmpy loop of `dir` with
+/// `python` (if given): medians, and the ratios FMU / C law and fmpy / sweep command as the
+/// median of the rounds' ratios. Prints a table.
 pub fn anchors(
     dir: &Path,
     fmu: &Path,
@@ -448,7 +449,34 @@ pub fn anchors(
     );
     let unpacked = imported.unpacked_dir().as_os_str().to_owned();
     let token = imported.token.clone();
-    let (mut c_ns, mut fmu_ns) = (Vec::new(), Vec::new());
+    let exe = std::env::current_exe()?;
+    let out_dir = work.path().join("sweep");
+    // The whole sweep command, as a user runs it: wall time per period.
+    let sweep_command = || -> Result<(f64, f64)> {
+        let start = Instant::now();
+        output_of(
+            &exe,
+            &[
+                "sweep".as_ref(),
+                sweep.as_os_str(),
+                "--threads".as_ref(),
+                "1".as_ref(),
+                "--fmu".as_ref(),
+                fmu.as_os_str(),
+                "--out".as_ref(),
+                out_dir.as_os_str(),
+            ],
+            &[],
+        )?;
+        let wall = start.elapsed().as_secs_f64();
+        let periods = periods_in(&out_dir.join("runs.csv"))?;
+        Ok((wall * 1e6 / periods, periods))
+    };
+    // Every round runs the four anchors one after the other, so that the machine's drift (its
+    // other load, its clock) falls on all of them alike; the ratios are taken per round.
+    let (mut c_ns, mut fmu_ns, mut sweep_us, mut fmpy_us) =
+        (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let mut periods = 0.0;
     for round in 0..rounds {
         eprintln!("anchors: round {} of {rounds}", round + 1);
         let text = output_of(&reference, &[], &[])?;
@@ -456,15 +484,33 @@ pub fn anchors(
         let args = [unpacked.as_os_str(), std::ffi::OsStr::new(&token)];
         let text = output_of(&harness, &args, &[("PERIODS", "5000000")])?;
         fmu_ns.push(number_in(&text, " ns").context("fmu_period.c printed no ns figure")?);
+        let (us, n) = sweep_command()?;
+        sweep_us.push(us);
+        periods = n;
+        if let Some(python) = python {
+            let text = output_of(
+                python,
+                &[dir.join("fmpy_loop.py").as_os_str(), fmu.as_os_str()],
+                &[],
+            )?;
+            fmpy_us.push(number_in(&text, "").context("fmpy_loop.py printed no figure")?);
+        }
     }
-    let (c, f) = (median(c_ns.clone()), median(fmu_ns.clone()));
     let spread = |v: &[f64]| {
         let lo = v.iter().copied().fold(f64::INFINITY, f64::min);
         let hi = v.iter().copied().fold(0.0, f64::max);
         format!("{lo:.1}-{hi:.1}")
     };
+    let per_round =
+        |num: &[f64], den: &[f64]| median(num.iter().zip(den).map(|(n, d)| n / d).collect());
+    let (c, f, sw) = (
+        median(c_ns.clone()),
+        median(fmu_ns.clone()),
+        median(sweep_us.clone()),
+    );
     println!(
-        "anchors in {}, {rounds} alternating rounds, medians (range):",
+        "anchors in {}, {rounds} alternating rounds, medians (range); ratios as the median of \
+         the rounds' ratios:",
         dir.display()
     );
     println!(
@@ -472,33 +518,41 @@ pub fn anchors(
         spread(&c_ns)
     );
     println!(
-        "  {} through the C ABI (fmu_period.c) {f:>8.1} ns per period ({}): {:.2}x the C law",
+        "  {} through the C ABI (fmu_period.c) {f:>8.1} ns per period ({}): {:.2}x the C law \
+         (target 1.5x)",
         fmu.file_name()
             .map_or_else(String::new, |n| n.to_string_lossy().into_owned()),
         spread(&fmu_ns),
-        f / c
+        per_round(&fmu_ns, &c_ns)
     );
-    // The whole sweep command, as a user runs it.
-    let out_dir = work.path().join("sweep");
-    let exe = std::env::current_exe()?;
-    let start = Instant::now();
-    output_of(
-        &exe,
-        &[
-            "sweep".as_ref(),
-            sweep.as_os_str(),
-            "--threads".as_ref(),
-            "1".as_ref(),
-            "--fmu".as_ref(),
-            fmu.as_os_str(),
-            "--out".as_ref(),
-            out_dir.as_os_str(),
-        ],
-        &[],
-    )?;
-    let wall = start.elapsed().as_secs_f64();
-    let runs_csv = out_dir.join("runs.csv");
-    let mut reader = csv::Reader::from_path(&runs_csv)
+    println!(
+        "  prnn-cosim sweep {} --threads 1, whole command  {sw:>8.3} us per period \
+         ({periods:.0} periods; {} us)",
+        sweep.display(),
+        spread_us(&sweep_us)
+    );
+    if !fmpy_us.is_empty() {
+        println!(
+            "  fmpy loop (fmpy_loop.py)                          {:>8.3} us per period ({}): the \
+             sweep command is {:.0}x faster (target 50x)",
+            median(fmpy_us.clone()),
+            spread(&fmpy_us),
+            per_round(&fmpy_us, &sweep_us)
+        );
+    }
+    Ok(())
+}
+
+/// `min-max` of figures in us, to three decimals.
+fn spread_us(v: &[f64]) -> String {
+    let lo = v.iter().copied().fold(f64::INFINITY, f64::min);
+    let hi = v.iter().copied().fold(0.0, f64::max);
+    format!("{lo:.3}-{hi:.3}")
+}
+
+/// The sum of the `periods` column of a sweep's runs.csv.
+fn periods_in(runs_csv: &Path) -> Result<f64> {
+    let mut reader = csv::Reader::from_path(runs_csv)
         .with_context(|| format!("reading {}", runs_csv.display()))?;
     let k = reader
         .headers()?
@@ -512,26 +566,7 @@ pub fn anchors(
             .parse::<f64>()
             .with_context(|| format!("{}: periods = {:?}", runs_csv.display(), &record[k]))?;
     }
-    let sweep_us = wall * 1e6 / periods;
-    println!(
-        "  prnn-cosim sweep {} --threads 1, whole command  {sweep_us:>8.3} us per period \
-         ({periods:.0} periods in {wall:.2} s)",
-        sweep.display()
-    );
-    if let Some(python) = python {
-        let text = output_of(
-            python,
-            &[dir.join("fmpy_loop.py").as_os_str(), fmu.as_os_str()],
-            &[],
-        )?;
-        let fmpy_us = number_in(&text, "").context("fmpy_loop.py printed no figure")?;
-        println!(
-            "  fmpy loop (fmpy_loop.py)                          {fmpy_us:>8.3} us per period: \
-             the sweep command is {:.0}x faster",
-            fmpy_us / sweep_us
-        );
-    }
-    Ok(())
+    Ok(periods)
 }
 
 /// The Python of the working directory's venv (`.venv/bin/python`), if it exists.
