@@ -234,6 +234,31 @@ pub fn check_integer<A>(var: &Variable<A>, value: i64) -> Result<i32, ModelError
         .map_err(|_| ModelError(format!("{} = {value} is out of the Int32 range", var.name)))
 }
 
+/// The largest batch [`set_reals`] writes without [`set_batch`]'s per-value checks.
+const PLAIN_MAX: usize = 64;
+
+/// Looks up each value reference of a batch with `lookup` (a row or a slot of
+/// [`crate::ModelStatics`], both below `u16::MAX`) into `found`: whether every one has an entry
+/// and every value is finite.
+#[inline(always)]
+fn find_all(
+    vrs: &[u32],
+    values: &[f64],
+    found: &mut [u16; PLAIN_MAX],
+    lookup: impl Fn(u32) -> Option<usize>,
+) -> bool {
+    vrs.iter()
+        .zip(values)
+        .zip(found.iter_mut())
+        .all(|((&vr, v), entry)| match lookup(vr) {
+            Some(i) if v.is_finite() => {
+                *entry = i as u16;
+                true
+            }
+            _ => false,
+        })
+}
+
 /// Sets a batch of Real values (FMI 2.0 Real, FMI 3.0 Float64). A batch of finite values for
 /// Real inputs without a declared range, the batch of every communication point, is written at
 /// once (an input may be set in every state a setter is allowed in, so nothing else is to be
@@ -248,52 +273,25 @@ pub fn set_reals<M: CoSimModel, V: Version>(
     values: &[f64],
     access: Access,
 ) -> Result<(), ModelError> {
-    const PLAIN_MAX: usize = 64;
     if vrs.len() <= PLAIN_MAX {
         let statics = M::statics();
-        if inst.current.state.initialized() {
-            // After initialization nothing is recorded per row: a batch of finite values for
-            // inputs the model keeps in its input array goes straight into that array, all
-            // checked before the first is written.
-            let mut slots = [0u16; PLAIN_MAX];
-            let direct =
-                vrs.iter()
-                    .zip(values)
-                    .zip(&mut slots)
-                    .all(|((&vr, v), slot)| match statics.real_input_slot(vr) {
-                        // ModelStatics keeps the slots below u16::MAX.
-                        Some(i) if v.is_finite() => {
-                            *slot = i as u16;
-                            true
-                        }
-                        _ => false,
-                    });
-            if direct {
-                let inputs = inst.current.model.real_inputs_mut();
-                for (&slot, &value) in slots.iter().zip(values) {
-                    // ModelStatics checked every slot against the array's length.
-                    inputs[usize::from(slot)] = value;
-                }
-                return Ok(());
+        let mut slots = [0u16; PLAIN_MAX];
+        // After initialization nothing is recorded per row: a batch of finite values for inputs
+        // the model keeps in its input array goes straight into that array, all checked before
+        // the first is written.
+        if inst.current.state.initialized()
+            && find_all(vrs, values, &mut slots, |vr| statics.real_input_slot(vr))
+        {
+            let inputs = inst.current.model.real_inputs_mut();
+            for (&slot, &value) in slots.iter().zip(values) {
+                // ModelStatics checked every slot against the array's length.
+                inputs[usize::from(slot)] = value;
             }
+            return Ok(());
         }
         // The rows of the batch, looked up once: for the check here and for the writes.
         let mut rows = [0u16; PLAIN_MAX];
-        let plain = vrs
-            .iter()
-            .zip(values)
-            .zip(&mut rows)
-            .all(|((&vr, v), row)| {
-                match statics.real_input_row(vr) {
-                    // The table has fewer than u16::MAX rows (ModelStatics indexes them with u16).
-                    Some(i) if v.is_finite() => {
-                        *row = i as u16;
-                        true
-                    }
-                    _ => false,
-                }
-            });
-        if plain {
+        if find_all(vrs, values, &mut rows, |vr| statics.real_input_row(vr)) {
             let vars = M::variables();
             let initialized = inst.current.state.initialized();
             for (&row, &value) in rows.iter().zip(values) {

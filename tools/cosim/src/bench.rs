@@ -496,11 +496,6 @@ pub fn anchors(
             fmpy_us.push(number_in(&text, "").context("fmpy_loop.py printed no figure")?);
         }
     }
-    let spread = |v: &[f64]| {
-        let lo = v.iter().copied().fold(f64::INFINITY, f64::min);
-        let hi = v.iter().copied().fold(0.0, f64::max);
-        format!("{lo:.1}-{hi:.1}")
-    };
     let per_round =
         |num: &[f64], den: &[f64]| median(num.iter().zip(den).map(|(n, d)| n / d).collect());
     let (c, f, sw) = (
@@ -515,39 +510,39 @@ pub fn anchors(
     );
     println!(
         "  C reference law (ref_law.c)                       {c:>8.1} ns per period ({})",
-        spread(&c_ns)
+        spread(&c_ns, 1)
     );
     println!(
         "  {} through the C ABI (fmu_period.c) {f:>8.1} ns per period ({}): {:.2}x the C law \
          (target 1.5x)",
         fmu.file_name()
             .map_or_else(String::new, |n| n.to_string_lossy().into_owned()),
-        spread(&fmu_ns),
+        spread(&fmu_ns, 1),
         per_round(&fmu_ns, &c_ns)
     );
     println!(
         "  prnn-cosim sweep {} --threads 1, whole command  {sw:>8.3} us per period \
          ({periods:.0} periods; {} us)",
         sweep.display(),
-        spread_us(&sweep_us)
+        spread(&sweep_us, 3)
     );
     if !fmpy_us.is_empty() {
         println!(
             "  fmpy loop (fmpy_loop.py)                          {:>8.3} us per period ({}): the \
              sweep command is {:.0}x faster (target 50x)",
             median(fmpy_us.clone()),
-            spread(&fmpy_us),
+            spread(&fmpy_us, 1),
             per_round(&fmpy_us, &sweep_us)
         );
     }
     Ok(())
 }
 
-/// `min-max` of figures in us, to three decimals.
-fn spread_us(v: &[f64]) -> String {
+/// `min-max` of figures, to `decimals` decimals.
+fn spread(v: &[f64], decimals: usize) -> String {
     let lo = v.iter().copied().fold(f64::INFINITY, f64::min);
     let hi = v.iter().copied().fold(0.0, f64::max);
-    format!("{lo:.3}-{hi:.3}")
+    format!("{lo:.decimals$}-{hi:.decimals$}")
 }
 
 /// The sum of the `periods` column of a sweep's runs.csv.

@@ -132,7 +132,7 @@ pub fn evaluate(
 ) -> Result<Outcome> {
     let mut trial = Trial::new(kind, fmu, scenario, plant, stop_on_fall)?;
     while trial.control(observe)? {
-        trial.plant.step(trial.h);
+        trial.plant.get_mut().step(trial.h);
         trial.advance()?;
     }
     Ok(trial.outcome())
@@ -162,10 +162,10 @@ pub fn evaluate_pair(
             }
             _ => {
                 if a_on {
-                    a.plant.step(a.h);
+                    a.plant.get_mut().step(a.h);
                 }
                 if b_on {
-                    b.plant.step(b.h);
+                    b.plant.get_mut().step(b.h);
                 }
             }
         }
@@ -203,23 +203,10 @@ impl TrialPlant {
         }
     }
 
-    fn step(&mut self, h: f64) {
+    fn get_mut(&mut self) -> &mut dyn Plant {
         match self {
-            Self::Analytic(p) => p.step(h),
-            Self::Other(p) => p.step(h),
-        }
-    }
-
-    fn set_inputs(&mut self, u: f64, d: f64) {
-        match self {
-            Self::Analytic(p) => {
-                p.set_force(u);
-                p.set_disturbance(d);
-            }
-            Self::Other(p) => {
-                p.set_force(u);
-                p.set_disturbance(d);
-            }
+            Self::Analytic(p) => p,
+            Self::Other(p) => p.as_mut(),
         }
     }
 }
@@ -243,9 +230,8 @@ struct Trial<'a> {
     outside: f64,
     fell: bool,
     last_unbalanced: Option<f64>,
-    periods: u64,
     t_end: f64,
-    /// The index of the next communication point.
+    /// The index of the next communication point: also the number of periods stepped.
     k: u64,
 }
 
@@ -290,7 +276,6 @@ impl<'a> Trial<'a> {
             outside: 0.0,
             fell: false,
             last_unbalanced: None,
-            periods: 0,
             t_end: 0.0,
             k: 0,
         })
@@ -340,7 +325,9 @@ impl<'a> Trial<'a> {
         if k == self.steps {
             return Ok(false);
         }
-        self.plant.set_inputs(command.u, disturbance);
+        let plant = self.plant.get_mut();
+        plant.set_force(command.u);
+        plant.set_disturbance(disturbance);
         Ok(true)
     }
 
@@ -350,7 +337,6 @@ impl<'a> Trial<'a> {
         self.law
             .advance(t, self.h)
             .with_context(|| format!("{} at t = {t} s", self.kind.name()))?;
-        self.periods += 1;
         self.k += 1;
         Ok(())
     }
@@ -379,7 +365,7 @@ impl<'a> Trial<'a> {
             integral_u2: metrics.integral_u2,
             max_abs_x1: metrics.max_abs_x1,
             balance_time,
-            periods: self.periods,
+            periods: self.k,
         }
     }
 }

@@ -62,8 +62,20 @@ fn a_pair_in_lockstep_gives_each_runs_own_figures() {
         let (pa, pb) = evaluate_pair(a, b, None, true).unwrap();
         assert_same(&pa, &alone(a.0, a.1, a.2), &format!("case {i}, first run"));
         assert_same(&pb, &alone(b.0, b.1, b.2), &format!("case {i}, second run"));
+        // A run that stays up steps through its whole scenario; one that falls ends early.
+        for (o, sc) in [(&pa, a.1), (&pb, b.1)] {
+            let whole = (sc.stop_time / sc.step_size).round() as u64;
+            if o.fell {
+                assert!(
+                    o.periods > 0 && o.periods < whole,
+                    "case {i}: {}",
+                    o.periods
+                );
+            } else {
+                assert_eq!(o.periods, whole, "case {i}");
+            }
+        }
         fell += usize::from(pa.fell) + usize::from(pb.fell);
-        assert_ne!(pa.periods, 0);
     }
     assert_eq!(
         fell, 2,

@@ -179,22 +179,25 @@ pub fn soak(periods: u64) -> Result<SoakReport> {
                     th.iter().all(|v| v.is_finite() && *v > 0.0),
                     "non-physical estimates {th:?}"
                 );
+                // The covariance's trace never exceeds its initial one (p0 for each adapted
+                // parameter: the bound of the estimator's covariance).
+                let fresh = prnn_abc::rls::Rls::new(ctrl.params.rls, ctrl.params.model.theta());
+                let initial = fresh.cov.trace();
                 ensure!(
-                    trace.is_finite() && trace <= 2.0 * ctrl.params.rls.p0 + 1e-9,
-                    "covariance trace {trace}"
+                    trace.is_finite() && trace <= initial * (1.0 + 1e-12),
+                    "covariance trace {trace} above its initial {initial}"
                 );
-                // The identification filter's covariance never exceeds its initial trace: the
-                // parameters' block only shrinks and the jump test raises d_i's variance to p0
-                // at most.
-                let ident = ctrl.rls.ident.cov.trace();
-                let initial = prnn_abc::rls::Rls::new(ctrl.params.rls, ctrl.params.model.theta())
-                    .ident
-                    .cov
-                    .trace();
-                ensure!(
-                    ident.is_finite() && ident <= initial * (1.0 + 1e-12),
-                    "identification covariance trace {ident} above its initial {initial}"
-                );
+                // In the informed mode the identification filter's covariance never exceeds its
+                // initial trace either: the parameters' block only shrinks and the jump test
+                // raises d_i's variance to p0 at most. (The other modes do not run that filter.)
+                if ctrl.params.rls.mode == prnn_abc::rls::RlsMode::Informed {
+                    let ident = ctrl.rls.ident.cov.trace();
+                    let initial = fresh.ident.cov.trace();
+                    ensure!(
+                        ident.is_finite() && ident <= initial * (1.0 + 1e-12),
+                        "identification covariance trace {ident} above its initial {initial}"
+                    );
+                }
                 report.theta2_range = (
                     report.theta2_range.0.min(th[1]),
                     report.theta2_range.1.max(th[1]),
