@@ -121,6 +121,22 @@ pub fn get_reals<M: CoSimModel, V: Version>(
     out: &mut [f64],
     access: Access,
 ) -> Result<(), ModelError> {
+    // After initialization a batch of outputs the model keeps in its output array is read
+    // straight from that array; any other batch (or a value reference that is not such an
+    // output, whose message the general path gives) goes through the table.
+    if inst.current.state.initialized() {
+        let statics = M::statics();
+        if vrs.iter().all(|&vr| statics.real_output_slot(vr).is_some()) {
+            let outputs = inst.current.model.real_outputs()?;
+            for (&vr, value) in vrs.iter().zip(out.iter_mut()) {
+                let slot = statics.real_output_slot(vr).unwrap_or(usize::MAX);
+                *value = *outputs
+                    .get(slot)
+                    .ok_or_else(|| output_slot_error(vr, slot))?;
+            }
+            return Ok(());
+        }
+    }
     for (&vr, slot) in vrs.iter().zip(out) {
         let var = lookup::<M>(vr, access)?;
         check_gettable(var, inst.current.state)?;
@@ -131,6 +147,15 @@ pub fn get_reals<M: CoSimModel, V: Version>(
         };
     }
     Ok(())
+}
+
+/// The error of an output slot beyond the model's output array (a fault of the model).
+#[cold]
+#[inline(never)]
+fn output_slot_error(vr: u32, slot: usize) -> ModelError {
+    ModelError(format!(
+        "internal error: value reference {vr} has output slot {slot}, beyond the model's outputs"
+    ))
 }
 
 /// Reads Integer or Enumeration variables into `out` (same length as `vrs`).

@@ -346,11 +346,19 @@ pub fn free_instance<M: CoSimModel, V: Version>(handle: usize) {
 /// The checks inline into every step; the messages are out of line.
 #[inline]
 pub fn check_step(now: f64, stop: Option<f64>, t: f64, h: f64) -> Result<(), ModelError> {
-    if !(h.is_finite() && h > 0.0) {
+    // h is finite and > 0 exactly when its bits, less one, are below those of the largest
+    // finite double (zero wraps around, negative numbers have the sign bit, and the infinity and
+    // NaNs are above): one comparison.
+    if h.to_bits().wrapping_sub(1) >= f64::MAX.to_bits() {
         return Err(step_error(StepError::Size, now, t, h));
     }
     let tolerance = 1e-9 * now.abs().max(1.0);
-    if !t.is_finite() || (t - now).abs() > tolerance {
+    // Within the tolerance, which a NaN or infinite t is not (`now` is always finite).
+    let within = matches!(
+        (t - now).abs().partial_cmp(&tolerance),
+        Some(std::cmp::Ordering::Less | std::cmp::Ordering::Equal)
+    );
+    if !within {
         return Err(step_error(StepError::Point, now, t, h));
     }
     if let Some(stop) = stop {
@@ -401,30 +409,43 @@ pub fn check_experiment(start: f64, stop: Option<f64>) -> Result<(), ModelError>
 ///
 /// # Safety
 /// A non-null `ptr` must point to `n` valid elements.
-pub unsafe fn c_slice<'a, T>(ptr: *const T, n: usize, what: &str) -> Result<&'a [T], ModelError> {
+#[inline]
+pub unsafe fn c_slice<'a, T>(
+    ptr: *const T,
+    n: usize,
+    what: &'static str,
+) -> Result<&'a [T], ModelError> {
     if n == 0 {
         Ok(&[])
     } else if ptr.is_null() {
-        Err(ModelError(format!("{what} is NULL but the count is {n}")))
+        Err(null_array(what, n))
     } else {
         // SAFETY: non-null and, by the caller's contract, `n` elements long.
         Ok(unsafe { std::slice::from_raw_parts(ptr, n) })
     }
 }
 
+/// The error of [`c_slice`] and [`c_slice_mut`], out of line so that they inline to two tests.
+#[cold]
+#[inline(never)]
+fn null_array(what: &str, n: usize) -> ModelError {
+    ModelError(format!("{what} is NULL but the count is {n}"))
+}
+
 /// A mutable slice from a C array, rejecting a null pointer with a nonzero count.
 ///
 /// # Safety
 /// A non-null `ptr` must point to `n` valid, writable elements.
+#[inline]
 pub unsafe fn c_slice_mut<'a, T>(
     ptr: *mut T,
     n: usize,
-    what: &str,
+    what: &'static str,
 ) -> Result<&'a mut [T], ModelError> {
     if n == 0 {
         Ok(&mut [])
     } else if ptr.is_null() {
-        Err(ModelError(format!("{what} is NULL but the count is {n}")))
+        Err(null_array(what, n))
     } else {
         // SAFETY: non-null and, by the caller's contract, `n` writable elements.
         Ok(unsafe { std::slice::from_raw_parts_mut(ptr, n) })
@@ -443,4 +464,49 @@ pub unsafe fn c_str<'a>(ptr: *const std::ffi::c_char, what: &str) -> Result<&'a 
     unsafe { CStr::from_ptr(ptr) }
         .to_str()
         .map_err(|_| ModelError(format!("{what} is not valid UTF-8")))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::check_step;
+
+    #[test]
+    fn a_step_size_is_accepted_exactly_when_finite_and_positive() {
+        let tiny = f64::from_bits(1); // the smallest subnormal
+        for h in [tiny, f64::MIN_POSITIVE, 1e-3, 1.0, f64::MAX] {
+            assert!(check_step(0.0, None, 0.0, h).is_ok(), "h = {h:e}");
+        }
+        let negative_nan = f64::from_bits(f64::NAN.to_bits() | (1 << 63));
+        for h in [
+            0.0,
+            -0.0,
+            -tiny,
+            -1e-3,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+            negative_nan,
+        ] {
+            let e = check_step(0.0, None, 0.0, h).expect_err(&format!("h = {h:e}"));
+            assert!(e.0.contains("communicationStepSize"), "{}", e.0);
+        }
+    }
+
+    #[test]
+    fn a_step_must_start_at_the_current_time_and_end_by_the_stop_time() {
+        assert!(check_step(1.0, None, 1.0 + 5e-10, 1e-3).is_ok());
+        for t in [
+            1.0 + 2e-9,
+            0.999,
+            f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+        ] {
+            let e = check_step(1.0, None, t, 1e-3).expect_err(&format!("t = {t}"));
+            assert!(e.0.contains("currentCommunicationPoint"), "{}", e.0);
+        }
+        assert!(check_step(0.999, Some(1.0), 0.999, 1e-3).is_ok());
+        let e = check_step(0.999, Some(1.0), 0.999, 2e-3).expect_err("past the stop");
+        assert!(e.0.contains("stopTime"), "{}", e.0);
+    }
 }

@@ -199,6 +199,10 @@ pub struct ModelStatics {
     /// ([`CoSimModel::real_input_slot`]; `u16::MAX` for every other): the direct path of a
     /// batch of input writes after initialization.
     real_input_slots: Vec<u16>,
+    /// The slot in [`CoSimModel::real_outputs`] of each value reference that is a Real output
+    /// the model keeps in that array ([`CoSimModel::real_output_slot`]; `u16::MAX` for every
+    /// other): the direct path of a batch of output reads after initialization.
+    real_output_slots: Vec<u16>,
 }
 
 impl ModelStatics {
@@ -243,11 +247,36 @@ impl ModelStatics {
                 real_input_slots[v.vr as usize] = slot as u16;
             }
         }
+        let mut real_output_slots = vec![u16::MAX; len];
+        for v in vars {
+            if v.causality != Causality::Output || v.var_type != VarType::Real {
+                continue;
+            }
+            if let Some(slot) = M::real_output_slot(v) {
+                assert!(
+                    slot < usize::from(u16::MAX),
+                    "real output slot {slot} of {} is too large",
+                    v.name
+                );
+                real_output_slots[v.vr as usize] = slot as u16;
+            }
+        }
         Self {
             guid: compute_guid::<M>(),
             index,
             real_inputs,
             real_input_slots,
+            real_output_slots,
+        }
+    }
+
+    /// The slot in [`CoSimModel::real_outputs`] of value reference `vr` if it is a Real output
+    /// that the model keeps there.
+    #[inline]
+    pub fn real_output_slot(&self, vr: u32) -> Option<usize> {
+        match self.real_output_slots.get(vr as usize) {
+            Some(&i) if i != u16::MAX => Some(usize::from(i)),
+            _ => None,
         }
     }
 
@@ -340,6 +369,23 @@ pub trait CoSimModel: Clone + Send + 'static {
     /// them (cached outputs) as stale. Empty by default.
     fn real_inputs_mut(&mut self) -> &mut [f64] {
         &mut []
+    }
+
+    /// Where the model keeps Real output `var` in the array that [`CoSimModel::real_outputs`]
+    /// returns, if it does: a batch of Real outputs after initialization is then read straight
+    /// from that array instead of through [`CoSimModel::get_real`], so slot `i` must hold what
+    /// `get_real` of the variable with slot `i` returns. Asked once per Real output row. `None`
+    /// by default: every output goes through `get_real`.
+    fn real_output_slot(var: &Variable<Self::Access>) -> Option<usize> {
+        let _ = var;
+        None
+    }
+
+    /// The Real outputs at the current inputs and state, indexed by
+    /// [`CoSimModel::real_output_slot`] (computed here if they are stale). A slot beyond the
+    /// array is an error of the model, reported as such. Empty by default.
+    fn real_outputs(&mut self) -> Result<&[f64], ModelError> {
+        Ok(&[])
     }
 
     /// Reads an Integer or Enumeration variable.

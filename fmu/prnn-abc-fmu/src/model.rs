@@ -24,8 +24,8 @@ pub enum Access {
     Param(fn(&mut ControllerParams) -> &mut f64),
     /// An Integer parameter holding an enumeration.
     IntParam(IntParam),
-    /// A Real output.
-    Output(fn(&Outputs) -> f64),
+    /// A Real output, by its place in the model's output array.
+    Output(Output),
     /// The independent variable `time`, which the FMI layer serves from the instance's time.
     Time,
 }
@@ -58,6 +58,63 @@ impl Input {
     pub const fn index(self) -> usize {
         self as usize
     }
+}
+
+/// The Real outputs, numbered by their place in the model's output array, which the FMI layer
+/// reads a batch of outputs from ([`CoSimModel::real_output_slot`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Output {
+    /// `u`, the applied force in N.
+    U = 0,
+    /// `u_prnn`, the raw network output in N.
+    UPrnn = 1,
+    /// `u_qp`, the exact QP solution in N.
+    UQp = 2,
+    /// `phi`, the network state.
+    Phi = 3,
+    /// `S1`, the tracking error in rad.
+    S1 = 4,
+    /// `S2`, the second backstepping error in rad/s.
+    S2 = 5,
+    /// `V`, the Lyapunov value.
+    V = 6,
+    /// `theta1_hat`, the estimate of m/(m_c + m).
+    Theta1 = 7,
+    /// `theta2_hat`, the estimate of 1/l in 1/m.
+    Theta2 = 8,
+    /// `theta3_hat`, the estimate of 1/(l (m_c + m)) in 1/(kg m).
+    Theta3 = 9,
+    /// `d_hat`, the disturbance estimate in rad/s^2.
+    DHat = 10,
+}
+
+impl Output {
+    /// The number of outputs.
+    pub const COUNT: usize = 11;
+
+    /// The place of this output in the model's output array.
+    #[inline]
+    pub const fn index(self) -> usize {
+        self as usize
+    }
+}
+
+/// The model's output array (indexed by [`Output`]) of the controller's outputs.
+#[inline(always)]
+fn output_array(o: &Outputs) -> [f64; Output::COUNT] {
+    let mut a = [0.0; Output::COUNT];
+    a[Output::U.index()] = o.u;
+    a[Output::UPrnn.index()] = o.u_prnn;
+    a[Output::UQp.index()] = o.u_qp;
+    a[Output::Phi.index()] = o.phi;
+    a[Output::S1.index()] = o.terms.s1;
+    a[Output::S2.index()] = o.terms.s2;
+    a[Output::V.index()] = o.terms.v;
+    a[Output::Theta1.index()] = o.theta[0];
+    a[Output::Theta2.index()] = o.theta[1];
+    a[Output::Theta3.index()] = o.theta[2];
+    a[Output::DHat.index()] = o.d_hat;
+    a
 }
 
 /// The inputs of the controller from the model's input array (indexed by [`Input`]).
@@ -262,25 +319,25 @@ pub static VARIABLES: [Variable<Access>; 43] = [
     var!("x1d_ddot", 5, Real, Input, Continuous, Some("rad/s2"), N, N, &[], Access::Input(Input::X1dDdot),
         "Second derivative of the reference"),
     // Outputs.
-    var!("u", 10, Real, Output, Continuous, Some("N"), N, N, FORCE_DEPS, Access::Output(|o| o.u),
+    var!("u", 10, Real, Output, Continuous, Some("N"), N, N, FORCE_DEPS, Access::Output(Output::U),
         "Applied force on the cart along +x, PR((phi - P)/Q), always within [u_min, u_max]"),
-    var!("u_prnn", 11, Real, Output, Continuous, Some("N"), N, N, U_PRNN_DEPS, Access::Output(|o| o.u_prnn),
+    var!("u_prnn", 11, Real, Output, Continuous, Some("N"), N, N, U_PRNN_DEPS, Access::Output(Output::UPrnn),
         "Raw network output (phi - P)/Q of eq. 32, not projected"),
-    var!("u_qp", 12, Real, Output, Continuous, Some("N"), N, N, FORCE_DEPS, Access::Output(|o| o.u_qp),
+    var!("u_qp", 12, Real, Output, Continuous, Some("N"), N, N, FORCE_DEPS, Access::Output(Output::UQp),
         "Exact QP solution clip(-P/Q, u_min, u_max) with the current estimates"),
-    var!("phi", 13, Real, Output, Continuous, None, N, N, &[], Access::Output(|o| o.phi),
+    var!("phi", 13, Real, Output, Continuous, None, N, N, &[], Access::Output(Output::Phi),
         "State of the projection recurrent neural network"),
-    var!("S1", 14, Real, Output, Continuous, Some("rad"), N, N, S1_DEPS, Access::Output(|o| o.terms.s1),
+    var!("S1", 14, Real, Output, Continuous, Some("rad"), N, N, S1_DEPS, Access::Output(Output::S1),
         "Tracking error S1 = x1 - x1d (eq. 4)"),
-    var!("S2", 15, Real, Output, Continuous, Some("rad/s"), N, N, S2_DEPS, Access::Output(|o| o.terms.s2),
+    var!("S2", 15, Real, Output, Continuous, Some("rad/s"), N, N, S2_DEPS, Access::Output(Output::S2),
         "Second backstepping error S2 = x2 - x1d_dot + c1 S1 (eq. 6)"),
-    var!("V", 16, Real, Output, Continuous, None, N, N, S2_DEPS, Access::Output(|o| o.terms.v),
+    var!("V", 16, Real, Output, Continuous, None, N, N, S2_DEPS, Access::Output(Output::V),
         "Lyapunov value S1^2/2 + S2^2/2 (eq. 14)"),
-    var!("theta1_hat", 17, Real, Output, Continuous, Some("1"), N, N, &[], Access::Output(|o| o.theta[0]),
+    var!("theta1_hat", 17, Real, Output, Continuous, Some("1"), N, N, &[], Access::Output(Output::Theta1),
         "Estimate of m/(m_c + m)"),
-    var!("theta2_hat", 18, Real, Output, Continuous, Some("1/m"), N, N, &[], Access::Output(|o| o.theta[1]),
+    var!("theta2_hat", 18, Real, Output, Continuous, Some("1/m"), N, N, &[], Access::Output(Output::Theta2),
         "Estimate of 1/l"),
-    var!("theta3_hat", 19, Real, Output, Continuous, Some("1/(kg.m)"), N, N, &[], Access::Output(|o| o.theta[2]),
+    var!("theta3_hat", 19, Real, Output, Continuous, Some("1/(kg.m)"), N, N, &[], Access::Output(Output::Theta3),
         "Estimate of 1/(l (m_c + m))"),
     // Tunable parameters.
     var!("c1", 20, Real, Parameter, Tunable, Some("1/s"), lo(limits::C1), hi(limits::C1), &[], Access::Param(|p| &mut p.c1),
@@ -326,7 +383,7 @@ pub static VARIABLES: [Variable<Access>; 43] = [
         "Initial network state: zero, or warm start at the equilibrium for the initial inputs"),
     var!("rls_disturbance_drift", 43, Real, Parameter, Fixed, Some("1/s"), lo(limits::RLS_DISTURBANCE_DRIFT), hi(limits::RLS_DISTURBANCE_DRIFT), &[], Access::Param(|p| &mut p.rls.disturbance_drift),
         "Disturbance estimate d_hat (rls_mode = disturbance, disturbance_only, informed): growth rate q of the variance of d_hat per second; d_hat follows a changing disturbance with a time constant of about sqrt(h/q)"),
-    var!("d_hat", 44, Real, Output, Continuous, Some("rad/s2"), N, N, &[], Access::Output(|o| o.d_hat),
+    var!("d_hat", 44, Real, Output, Continuous, Some("rad/s2"), N, N, &[], Access::Output(Output::DHat),
         "Estimate of the disturbance entering x2' used by the law (rls_mode = disturbance, disturbance_only, informed; 0 otherwise)"),
     // The independent variable, served by the FMI layer.
     var!("time", 45, Real, Independent, Continuous, Some("s"), N, N, &[], Access::Time,
@@ -455,10 +512,10 @@ pub struct PrnnAbcModel {
     inputs: [f64; Input::COUNT],
     /// The controller, present from the end of initialization on.
     pub controller: Option<Controller>,
-    /// The outputs for the current inputs and state and the QP they come from, computed at the
-    /// first read after a change (the Reference FMUs' dirty flag): a batch of reads and the step
-    /// that follows evaluate the law once.
-    cache: Option<(Outputs, Qp)>,
+    /// The outputs for the current inputs and state (indexed by [`Output`]) and the QP they come
+    /// from, computed at the first read after a change (the Reference FMUs' dirty flag): a batch
+    /// of reads and the step that follows evaluate the law once.
+    cache: Option<([f64; Output::COUNT], Qp)>,
 }
 
 fn model_error(e: ParamError) -> ModelError {
@@ -478,19 +535,21 @@ impl PrnnAbcModel {
         self.cache = None;
     }
 
-    /// The outputs for the current inputs. Before the end of initialization they are those of a
-    /// freshly initialized controller, so the parameters must be valid.
-    pub fn outputs(&mut self) -> Result<&Outputs, ModelError> {
+    /// The outputs for the current inputs, indexed by [`Output`]. Before the end of
+    /// initialization they are those of a freshly initialized controller, so the parameters must
+    /// be valid.
+    pub fn outputs(&mut self) -> Result<&[f64; Output::COUNT], ModelError> {
         if self.cache.is_none() {
             let inputs = self.inputs();
-            self.cache = Some(match &self.controller {
+            let (outputs, qp) = match &self.controller {
                 Some(c) => c.outputs_and_qp(&inputs),
                 None => {
                     let mut c = Controller::new(self.params).map_err(model_error)?;
                     c.initialize(&inputs);
                     c.outputs_and_qp(&inputs)
                 }
-            });
+            };
+            self.cache = Some((output_array(&outputs), qp));
         }
         Ok(&self.cache.as_ref().expect("just filled").0)
     }
@@ -544,7 +603,7 @@ impl CoSimModel for PrnnAbcModel {
         match var.access {
             Access::Input(i) => Ok(self.inputs[i.index()]),
             Access::Param(f) => Ok(*f(&mut self.params.clone())),
-            Access::Output(f) => Ok(f(self.outputs()?)),
+            Access::Output(o) => Ok(self.outputs()?[o.index()]),
             Access::IntParam(_) => Err(ModelError(format!("{} is not a Real", var.name))),
             Access::Time => Err(ModelError(format!(
                 "{} is the independent variable, served by the FMI layer",
@@ -570,6 +629,19 @@ impl CoSimModel for PrnnAbcModel {
             Access::Input(i) => Some(i.index()),
             _ => None,
         }
+    }
+
+    #[inline]
+    fn real_output_slot(var: &Variable<Access>) -> Option<usize> {
+        match var.access {
+            Access::Output(o) => Some(o.index()),
+            _ => None,
+        }
+    }
+
+    #[inline]
+    fn real_outputs(&mut self) -> Result<&[f64], ModelError> {
+        Ok(self.outputs()?)
     }
 
     #[inline]
