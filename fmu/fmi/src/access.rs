@@ -121,20 +121,29 @@ pub fn get_reals<M: CoSimModel, V: Version>(
     out: &mut [f64],
     access: Access,
 ) -> Result<(), ModelError> {
-    // After initialization a batch of outputs the model keeps in its output array is read
-    // straight from that array; any other batch (or a value reference that is not such an
-    // output, whose message the general path gives) goes through the table.
+    // After initialization a batch that starts with an output the model keeps in its output
+    // array is read straight from that array. At the first value reference that is not such an
+    // output the whole batch goes through the table instead (which gives the message of an
+    // unknown one), with the outputs already computed.
     if inst.current.state.initialized() {
         let statics = M::statics();
-        if vrs.iter().all(|&vr| statics.real_output_slot(vr).is_some()) {
+        if vrs
+            .first()
+            .is_some_and(|&vr| statics.real_output_slot(vr).is_some())
+        {
             let outputs = inst.current.model.real_outputs()?;
-            for (&vr, value) in vrs.iter().zip(out.iter_mut()) {
-                let slot = statics.real_output_slot(vr).unwrap_or(usize::MAX);
-                *value = *outputs
-                    .get(slot)
-                    .ok_or_else(|| output_slot_error(vr, slot))?;
+            let direct = vrs.iter().zip(out.iter_mut()).all(|(&vr, value)| {
+                match statics.real_output_slot(vr).and_then(|s| outputs.get(s)) {
+                    Some(&v) => {
+                        *value = v;
+                        true
+                    }
+                    None => false,
+                }
+            });
+            if direct {
+                return Ok(());
             }
-            return Ok(());
         }
     }
     for (&vr, slot) in vrs.iter().zip(out) {
@@ -147,15 +156,6 @@ pub fn get_reals<M: CoSimModel, V: Version>(
         };
     }
     Ok(())
-}
-
-/// The error of an output slot beyond the model's output array (a fault of the model).
-#[cold]
-#[inline(never)]
-fn output_slot_error(vr: u32, slot: usize) -> ModelError {
-    ModelError(format!(
-        "internal error: value reference {vr} has output slot {slot}, beyond the model's outputs"
-    ))
 }
 
 /// Reads Integer or Enumeration variables into `out` (same length as `vrs`).
@@ -259,8 +259,9 @@ pub fn check_integer<A>(var: &Variable<A>, value: i64) -> Result<i32, ModelError
         .map_err(|_| ModelError(format!("{} = {value} is out of the Int32 range", var.name)))
 }
 
-/// The largest batch [`set_reals`] writes without [`set_batch`]'s per-value checks.
-const PLAIN_MAX: usize = 64;
+/// The largest batch [`set_reals`] writes without [`set_batch`]'s per-value checks: that of a
+/// communication point, a few inputs (their entries are kept on the stack, zeroed per call).
+const PLAIN_MAX: usize = 16;
 
 /// Looks up each value reference of a batch with `lookup` (a row or a slot of
 /// [`crate::ModelStatics`], both below `u16::MAX`) into `found`: whether every one has an entry

@@ -382,8 +382,8 @@ pub trait CoSimModel: Clone + Send + 'static {
     }
 
     /// The Real outputs at the current inputs and state, indexed by
-    /// [`CoSimModel::real_output_slot`] (computed here if they are stale). A slot beyond the
-    /// array is an error of the model, reported as such. Empty by default.
+    /// [`CoSimModel::real_output_slot`] (computed here if they are stale). A batch with a slot
+    /// beyond the array is read through [`CoSimModel::get_real`] instead. Empty by default.
     fn real_outputs(&mut self) -> Result<&[f64], ModelError> {
         Ok(&[])
     }
