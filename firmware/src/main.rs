@@ -3,15 +3,17 @@
 //! Built for `thumbv7em-none-eabihf` and run in QEMU's `mps2-an386` (see the README's firmware
 //! section); the test compares every line with the same loop on the host, bit for bit.
 //!
-//! Then it runs each case again without printing, and the plant alone, and prints the SysTick
-//! counts of both and the stack that the silent loop used (the part of a painted region below
-//! the entry frame that it overwrote). SysTick counts the core
+//! Then it runs each case again without printing, and the plant alone on the forces that loop
+//! applied (with the measurement and the disturbance the loop takes from it each period, so that
+//! the difference of the two counts is the law's), and prints the SysTick counts of both and the
+//! stack that the silent loop used (the part of a painted region below the entry frame that it
+//! overwrote). SysTick counts the core
 //! clock; under QEMU's `-icount shift=0` the virtual clock advances 1 ns per instruction, so the
 //! counts become instruction counts (the test converts them with the board's 25 MHz clock).
 //!
 //! Lines: `case NAME` and the samples, per case; at the end, per case, `ticks NAME LOOP_TICKS
-//! PLANT_TICKS PERIODS stack BYTES`, and `calibration INSTRUCTIONS TICKS` of a loop of known
-//! length.
+//! PLANT_TICKS PERIODS stack BYTES` and `replay NAME X1 X2 XC VC` (the replayed plant's final
+//! state, hex floats), and `calibration INSTRUCTIONS TICKS` of a loop of known length.
 #![no_std]
 #![no_main]
 
@@ -133,7 +135,17 @@ fn main() -> ! {
     syst.set_reload(0x00ff_ffff);
     syst.clear_current();
     syst.enable_counter();
+    // The forces of a case's closed loop, which the plant's loop replays. In this frame, above the
+    // region painted for the loops' stack; not part of the law's needs.
+    let mut forces = [0.0f64; sil::STEPS as usize];
     for case in Case::ALL {
+        let mut k = 0;
+        sil::run(case, |record| {
+            if let Some(force) = forces.get_mut(k) {
+                *force = record.outputs.u;
+            }
+            k += 1;
+        });
         let sp = paint_stack();
         let mut ticks = Ticks::start();
         let mut loop_ticks = 0;
@@ -143,11 +155,19 @@ fn main() -> ! {
             periods += 1;
         });
         let used = stack_used(sp);
+        // The plant's part of each period, as `prnn_abc::sim::run_closed_loop` does it: the
+        // measurement, the disturbance, the force and the step. The plant follows the closed
+        // loop's trajectory exactly: the same forces from the same state.
         let (_, mut plant) = sil::setup(case);
         let mut ticks = Ticks::start();
         let mut plant_ticks = 0;
-        for _ in 0..sil::STEPS {
-            prnn_abc::Plant::step(&mut plant, sil::STEP);
+        for (k, &force) in forces.iter().enumerate() {
+            use prnn_abc::Plant;
+            let t = k as f64 * sil::STEP;
+            core::hint::black_box((plant.x1(), plant.x2(), plant.x2_dot(), plant.state()));
+            plant.set_force(force);
+            plant.set_disturbance(sil::disturbance(case, t));
+            plant.step(sil::STEP);
             plant_ticks += ticks.lap();
         }
         say(
@@ -155,6 +175,19 @@ fn main() -> ! {
             format_args!(
                 "ticks {} {loop_ticks} {plant_ticks} {periods} stack {used}\n",
                 case.name()
+            ),
+        );
+        // Where the replay ended, for the test to compare with the closed loop's last sample.
+        let end = prnn_abc::Plant::state(&plant);
+        say(
+            &mut out,
+            format_args!(
+                "replay {} {} {} {} {}\n",
+                case.name(),
+                sil::HexFloat(end.x1),
+                sil::HexFloat(end.x2),
+                sil::HexFloat(end.xc),
+                sil::HexFloat(end.vc)
             ),
         );
     }

@@ -119,6 +119,19 @@ def test_the_fmu_through_the_master_gives_the_same_trajectory(case, version, hos
         assert got == want, f"{case}, FMI {version}, sample {k}"
 
 
+def test_the_plant_replay_of_the_law_figure_follows_the_closed_loop(firmware_run):
+    """The law's instruction count is the closed loop's less a loop of the plant alone that replays
+    the closed loop's forces: that subtraction is the law's only if the replayed plant ends where
+    the closed loop's did, to the bit (a plant run without force, or on other forces, falls)."""
+    samples, other = firmware_run
+    replays = {w[1]: [float.fromhex(v) for v in w[2:]] for w in (l.split() for l in other)
+               if w and w[0] == "replay"}
+    assert sorted(replays) == ["adaptive", "regulation-0.2"]
+    for case, end in replays.items():
+        last = [float.fromhex(v) for v in samples[case][-1].split()]
+        assert end == last[12:16], f"{case}: replay ended at {end}, the closed loop at {last[12:16]}"
+
+
 def test_figures_of_the_firmware(firmware_run):
     """Instructions per period (calibrated), stack per period and the image's size; written to
     target/firmware/figures.json. The calibration must find the 40 instructions per SysTick tick
