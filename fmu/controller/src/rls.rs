@@ -525,7 +525,15 @@ impl Rls {
         let mut updated = [[0.0; N]; N];
         for a in 0..N {
             for b in 0..N {
-                updated[a][b] = (prior[a][b] - gain[a] * m_pi_block[b]) / mu;
+                updated[a][b] = prior[a][b] - gain[a] * m_pi_block[b];
+            }
+        }
+        // Without forgetting (mu = 1, the default) the division is the identity, to the bit: it
+        // is skipped, since divisions are the slowest operations on the chain from one update to
+        // the next (measured: 4 % of a period through the FMI).
+        if mu != 1.0 {
+            for v in updated.iter_mut().flatten() {
+                *v /= mu;
             }
         }
         let mut cov = [[0.0; N]; N];
@@ -720,14 +728,17 @@ mod full_update {
 
     #[test]
     fn the_adapted_block_update_equals_the_full_one_to_the_bit() {
-        for mode in [
+        let modes = [
             RlsMode::Paper,
             RlsMode::Robust,
             RlsMode::Disturbance,
             RlsMode::DisturbanceOnly,
-        ] {
+        ];
+        // Without forgetting (the update skips its division by 1) and with it.
+        for (mode, forgetting) in modes.into_iter().flat_map(|m| [(m, 1.0), (m, 0.999)]) {
             let params = RlsParams {
                 mode,
+                forgetting,
                 ..RlsParams::default()
             };
             let theta0 = Theta::new(0.1 / 1.1, 2.0, 1.0 / (0.5 * 1.1));
@@ -741,7 +752,11 @@ mod full_update {
                 let pi = regressor_at(y, s, c, 0.7 * (3.0 * t).cos(), u, 9.81);
                 let a = fast.update_at(y, &pi, c, 1e-3);
                 let b = full.update_full(y, &pi, c, 1e-3);
-                assert_eq!(a.to_bits(), b.to_bits(), "{mode:?} error at {k}");
+                assert_eq!(
+                    a.to_bits(),
+                    b.to_bits(),
+                    "{mode:?} {forgetting} error at {k}"
+                );
                 for i in 0..3 {
                     assert_eq!(
                         fast.theta[i].to_bits(),
