@@ -1,6 +1,6 @@
-//! A test harness shared by the FMUs' tests (the plants' and PrnnAbc's input batch): drives any
-//! model through the FMI 2.0 or the FMI 3.0 functions of the generic layer (in process), with FMU
-//! states.
+//! A test harness shared by the FMUs' tests (the plants', and PrnnAbc's input and output
+//! batches): drives any model through the FMI 2.0 or the FMI 3.0 functions of the generic layer
+//! (in process), with FMU states.
 #![allow(dead_code)]
 
 use fmi_export::fmi2::api as f2;
