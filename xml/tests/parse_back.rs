@@ -55,7 +55,7 @@ fn names_and_defaults_are_the_specified_ones() {
             ScalarVariableElement::Enumeration
         )
     };
-    for input in ["x1", "x2", "x2_dot", "x1d", "x1d_dot", "x1d_ddot"] {
+    for input in ["x1", "x2", "x2_dot", "x1d", "x1d_dot", "x1d_ddot", "u_applied"] {
         assert_eq!(real_start(input), Some(0.0), "{input}");
     }
     for (name, value) in [
@@ -83,9 +83,10 @@ fn names_and_defaults_are_the_specified_ones() {
     // declared type and start from the XML text of each variable.
     let xml = prnn_abc_xml::fmi2::model_description::<PrnnAbcModel>();
     for (name, declared_type, start) in [
-        ("rls_mode", "RlsMode", 3),
+        ("rls_mode", "RlsMode", 5),
         ("acceleration_source", "AccelerationSource", 0),
         ("phi_start", "PhiStart", 1),
+        ("force_source", "ForceSource", 0),
     ] {
         assert!(is_enumeration(name), "{name} is an Enumeration");
         let at = xml

@@ -1,82 +1,60 @@
-//! How far an open-loop replay of a recorded closed loop moves the force when one input sample
-//! differs in its last bits: a regulation from 0.2 rad (exact model, 1 s at 1 ms) is recorded,
-//! then replayed into a fresh controller with `x2` of sample 10 scaled by `1 + 1e-15`. In the
+//! How far an open-loop replay of a recorded closed loop moves the force when its inputs differ
+//! from the recording in their last bits, for every estimator mode: the FMI-LS-REF reference
+//! experiment and the estimator's target cases are recorded in closed loop, then replayed into a
+//! fresh controller with one input sample one ulp up (samples 1-50 and a spread of later ones,
+//! `x1`, `x2`, `x2_dot`), with every input rounded to 16 significant digits, and with `x2` of
+//! sample 10 changed by 1e-15 to 1e-6 of itself: the gain of the largest change, and how far the
+//! gain of any change whose response exceeds 1e-12 N (the rounding level) differs from it. In the
 //! replay the controller's force no longer moves the plant, so its estimator sees a response
-//! that another force produced. Prints the largest difference of `u` for each estimator setting.
+//! that another force produced. `tests/replay_stability.rs` asserts the default mode's figures.
 //!
 //! ```sh
 //! cargo run --release -p prnn-abc --example replay_probe
 //! ```
 
-use prnn_abc::model::{CartPoleState, ModelParams};
-use prnn_abc::plant::AnalyticPlant;
+use prnn_abc::identification::EstimatorCase;
+use prnn_abc::replay::{probe, Recording};
 use prnn_abc::rls::RlsMode;
-use prnn_abc::sim::{run_closed_loop, ReferenceSignal};
-use prnn_abc::{Controller, ControllerParams, Inputs};
-
-fn replay_difference(params: ControllerParams) -> f64 {
-    let mut recorded: Vec<(Inputs, f64)> = Vec::new();
-    let mut c = Controller::new(params).expect("valid parameters");
-    let x0 = CartPoleState {
-        x1: 0.2,
-        ..CartPoleState::default()
-    };
-    let mut plant = AnalyticPlant::new(ModelParams::default(), x0, 4);
-    run_closed_loop(
-        &mut c,
-        &mut plant,
-        1e-3,
-        1000,
-        |t| ReferenceSignal::Constant(0.0).at(t),
-        |_| 0.0,
-        |r| recorded.push((r.inputs, r.outputs.u)),
-    );
-    let mut replay = Controller::new(params).expect("valid parameters");
-    let mut worst = 0.0f64;
-    for (k, (inputs, u)) in recorded.iter().enumerate() {
-        let mut i = *inputs;
-        if k == 10 {
-            i.x2 *= 1.0 + 1e-15;
-        }
-        if k == 0 {
-            replay.initialize(&i);
-        }
-        worst = worst.max((replay.outputs(&i).u - u).abs());
-        replay.step(&i, 1e-3);
-    }
-    worst
-}
+use prnn_abc::ControllerParams;
 
 fn main() {
-    let with = |mode: RlsMode, noise: f64, spread: f64| {
-        let mut p = ControllerParams::default();
-        p.rls.mode = mode;
-        p.rls.noise = noise;
-        p.rls.prior_spread = spread;
-        p
-    };
-    let d = prnn_abc::rls::RlsParams::default();
-    for (name, params) in [
-        (
-            "rls_mode 3 (disturbance)",
-            with(RlsMode::Disturbance, d.noise, d.prior_spread),
-        ),
-        (
-            "rls_mode 5 (informed), defaults",
-            with(RlsMode::Informed, d.noise, d.prior_spread),
-        ),
-        (
-            "rls_mode 5, rls_noise 0.1",
-            with(RlsMode::Informed, 0.1, d.prior_spread),
-        ),
-        (
-            "rls_mode 5, rls_prior_spread 0.15",
-            with(RlsMode::Informed, d.noise, 0.15),
-        ),
-    ] {
-        println!(
-            "{name}: largest |u replayed - u recorded| = {:.2e} N",
-            replay_difference(params)
-        );
+    let modes = [
+        RlsMode::Off,
+        RlsMode::Robust,
+        RlsMode::Disturbance,
+        RlsMode::DisturbanceOnly,
+        RlsMode::Informed,
+    ];
+    println!(
+        "{:<34} {:<17} {:>10} {:>12} {:>10} {:>12} {:>12}",
+        "recording",
+        "rls_mode",
+        "1 ulp: N",
+        "at",
+        "16 dig.: N",
+        "gain N/(rad/s)",
+        "gain spread"
+    );
+    for mode in modes {
+        let mut recordings = Vec::new();
+        let mut params = ControllerParams::default();
+        params.rls.mode = mode;
+        recordings.push(Recording::reference_experiment(params));
+        for case in EstimatorCase::ALL {
+            recordings.push(Recording::estimator_case(case, case.params(mode)));
+        }
+        for rec in &recordings {
+            let s = probe(rec);
+            println!(
+                "{:<34} {:<17} {:>10.2e} {:>12} {:>10.2e} {:>12.3e} {:>12.3}",
+                rec.name,
+                format!("{mode:?}"),
+                s.worst_ulp,
+                format!("{} {}", s.worst_ulp_at.1.name(), s.worst_ulp_at.0),
+                s.rounded,
+                s.gain(),
+                s.gain_spread(1e-12)
+            );
+        }
     }
 }

@@ -27,7 +27,7 @@
 use crate::backstepping::{self, BacksteppingTerms, Reference};
 use crate::error::{ParamError, Rule};
 use crate::model::{a_b_from_theta, ModelParams, PoleState, Theta};
-pub use crate::observer::{AccelerationSource, Sample};
+pub use crate::observer::{AccelerationSource, ForceSource, Sample};
 use crate::prnn;
 use crate::qp::Qp;
 use crate::rls::{Rls, RlsParams};
@@ -70,6 +70,8 @@ pub struct ControllerParams {
     pub acceleration_source: AccelerationSource,
     /// Initial network state.
     pub phi_start: PhiStart,
+    /// Which force the estimator's regressor takes for the last step (tunable).
+    pub force_source: ForceSource,
 }
 
 impl Default for ControllerParams {
@@ -86,6 +88,7 @@ impl Default for ControllerParams {
             rls: RlsParams::default(),
             acceleration_source: AccelerationSource::default(),
             phi_start: PhiStart::default(),
+            force_source: ForceSource::default(),
         }
     }
 }
@@ -238,6 +241,9 @@ pub struct Controller {
     pub rls: Rls,
     /// The last sample, if a step has been taken.
     pub previous: Option<Sample>,
+    /// How many estimator updates with [`ForceSource::Input`] took the command because the
+    /// measured force was not finite (saturates at `u32::MAX`).
+    pub substituted_forces: u32,
 }
 
 impl Controller {
@@ -249,6 +255,7 @@ impl Controller {
             phi: 0.0,
             rls: Rls::new(params.rls, params.model.theta()),
             previous: None,
+            substituted_forces: 0,
         })
     }
 
@@ -316,16 +323,38 @@ impl Controller {
 
     /// [`Controller::step`] with the QP of these inputs at the current state, as
     /// [`Controller::outputs_and_qp`] returned it (the same bits as computing it again).
+    /// With [`ForceSource::Input`] no force is measured here, so the update takes the command
+    /// and counts a substitution (use [`Controller::step_with_force`]).
     pub fn step_with_qp(&mut self, inputs: &Inputs, qp: &Qp, h: f64) {
+        self.step_with_force(inputs, qp, h, f64::NAN);
+    }
+
+    /// [`Controller::step_with_qp`] with `u_applied`, the measured force in N that acted on the
+    /// plant over the step that ends at these inputs. The estimator takes it when
+    /// [`ControllerParams::force_source`] is [`ForceSource::Input`] and it is finite; with
+    /// [`ForceSource::Command`] it is ignored. A non-finite `u_applied` in the input mode takes
+    /// the command for that update and counts in [`Controller::substituted_forces`].
+    pub fn step_with_force(&mut self, inputs: &Inputs, qp: &Qp, h: f64, u_applied: f64) {
         let inputs = &inputs.saturated();
         let u = qp.project(prnn::raw_output(self.phi, qp));
         self.phi = prnn::flow(self.phi, qp, self.params.prnn_rate, h);
-        crate::observer::update(
+        let applied = match self.params.force_source {
+            ForceSource::Command => None,
+            ForceSource::Input if u_applied.is_finite() => Some(saturate(u_applied, INPUT_LIMIT)),
+            ForceSource::Input => {
+                if self.previous.is_some() {
+                    self.substituted_forces = self.substituted_forces.saturating_add(1);
+                }
+                None
+            }
+        };
+        crate::observer::update_with_force(
             &mut self.rls,
             self.previous.as_ref(),
             self.params.acceleration_source,
             self.params.model.g,
             inputs,
+            applied,
         );
         self.previous = Some(Sample {
             x1: inputs.x1,
@@ -335,7 +364,8 @@ impl Controller {
         });
     }
 
-    /// Replaces the tunable gains and bounds (validated first; on error nothing changes).
+    /// Replaces the tunable gains, bounds and force source (validated first; on error nothing
+    /// changes).
     pub fn set_tunable(&mut self, tunable: &ControllerParams) -> Result<(), ParamError> {
         let mut p = self.params;
         p.c1 = tunable.c1;
@@ -345,6 +375,7 @@ impl Controller {
         p.prnn_rate = tunable.prnn_rate;
         p.u_min = tunable.u_min;
         p.u_max = tunable.u_max;
+        p.force_source = tunable.force_source;
         p.validate_tunable()?;
         self.params = p;
         Ok(())

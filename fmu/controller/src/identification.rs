@@ -14,7 +14,7 @@ use crate::model::{CartPoleState, ModelParams};
 use crate::observer::AccelerationSource;
 use crate::plant::Plant;
 use crate::rls::RlsMode;
-use crate::sim::{run_closed_loop, MetricsAccumulator, ReferenceSignal};
+use crate::sim::{run_closed_loop, MetricsAccumulator, Record, ReferenceSignal};
 use crate::Controller;
 
 /// Control period of every case in s.
@@ -282,6 +282,17 @@ impl CaseRun {
 /// [`EstimatorCase::initial_state`] with the default parameters (pass
 /// [`EstimatorCase::params`] for the case's own settings).
 pub fn run_case(case: EstimatorCase, params: ControllerParams, plant: &mut dyn Plant) -> CaseRun {
+    run_case_observed(case, params, plant, &mut |_| {})
+}
+
+/// [`run_case`], with `observe` seeing every communication point of the closed loop (the
+/// controller's inputs as it received them, its outputs, the plant's state).
+pub fn run_case_observed(
+    case: EstimatorCase,
+    params: ControllerParams,
+    plant: &mut dyn Plant,
+    observe: &mut dyn FnMut(&Record),
+) -> CaseRun {
     let spec = Spec {
         reference: case.reference(),
         disturbance: &|t| case.disturbance(t),
@@ -290,7 +301,7 @@ pub fn run_case(case: EstimatorCase, params: ControllerParams, plant: &mut dyn P
         noise_seed: 2024,
         step_time: case.step_time().unwrap_or(0.0),
     };
-    run_spec(&spec, params, plant)
+    run_spec(&spec, params, plant, observe)
 }
 
 /// What a closed-loop run of an estimator needs beyond the controller's parameters.
@@ -303,7 +314,12 @@ struct Spec<'a> {
     step_time: f64,
 }
 
-fn run_spec(spec: &Spec<'_>, params: ControllerParams, plant: &mut dyn Plant) -> CaseRun {
+fn run_spec(
+    spec: &Spec<'_>,
+    params: ControllerParams,
+    plant: &mut dyn Plant,
+    observe: &mut dyn FnMut(&Record),
+) -> CaseRun {
     let mut controller = Controller::new(params).expect("the case's parameters are valid");
     let truth = ModelParams::default().theta();
     let relative = |th: &crate::model::Theta, i: usize| ((th[i] - truth[i]) / truth[i]).abs();
@@ -329,6 +345,7 @@ fn run_spec(spec: &Spec<'_>, params: ControllerParams, plant: &mut dyn Plant) ->
         |t| -> Reference { reference.at(t) },
         spec.disturbance,
         |r| {
+            observe(r);
             acc.add(r.t, r.outputs.terms.s1, r.state.x1, r.outputs.u);
             let th = r.outputs.theta;
             run.physical &= th[0] > 0.0 && th[0] < 1.0 && th[1] > 0.0 && th[2] > 0.0;
@@ -543,7 +560,7 @@ pub fn run_draw(draw: &SweepDraw, params: ControllerParams, plant: &mut dyn Plan
         },
     };
     DrawRun {
-        run: run_spec(&spec, params, plant),
+        run: run_spec(&spec, params, plant, &mut |_| {}),
         prior_errors: draw.prior_errors(),
     }
 }

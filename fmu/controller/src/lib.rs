@@ -22,11 +22,15 @@ pub mod observer;
 pub mod plant;
 pub mod prnn;
 pub mod qp;
+#[cfg(feature = "std")]
+pub mod replay;
 pub mod rls;
 pub mod sil;
 pub mod sim;
 
-pub use controller::{AccelerationSource, Controller, ControllerParams, Inputs, Outputs, PhiStart};
+pub use controller::{
+    AccelerationSource, Controller, ControllerParams, ForceSource, Inputs, Outputs, PhiStart,
+};
 pub use error::ParamError;
 pub use model::{CartPoleState, ModelParams, PoleState};
 pub use plant::{AnalyticPlant, Plant};

@@ -24,6 +24,31 @@ pub enum AccelerationSource {
     Measured = 1,
 }
 
+/// Which force the estimator's regressor takes for the step that ended at a sample.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ForceSource {
+    /// The controller's own last force (the default): right whenever that force is what drove
+    /// the plant, as in every closed loop.
+    #[default]
+    Command = 0,
+    /// The measured force that acted over the last step (the FMU's input `u_applied`, e.g. the
+    /// plant FMU's output `u_applied`): for replaying a log the controller did not produce (a
+    /// lab experiment, another controller's run), where the controller's own force never
+    /// reached the plant. A non-finite measurement falls back to the command for that sample.
+    Input = 1,
+}
+
+impl ForceSource {
+    /// The source for its integer code (0 command, 1 input).
+    pub fn from_code(code: i32) -> Option<Self> {
+        match code {
+            0 => Some(Self::Command),
+            1 => Some(Self::Input),
+            _ => None,
+        }
+    }
+}
+
 /// The sample remembered for the next estimator update.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Sample {
@@ -38,7 +63,8 @@ pub struct Sample {
 }
 
 /// Updates `rls` with the step from the sample `previous` (if any) to the current `inputs`
-/// (already saturated), with gravity `g` in m/s^2.
+/// (already saturated), with gravity `g` in m/s^2 and the force that acted over that step taken
+/// from `previous` (the command the controller applied).
 pub fn update(
     rls: &mut Rls,
     previous: Option<&Sample>,
@@ -46,9 +72,23 @@ pub fn update(
     g: f64,
     inputs: &Inputs,
 ) {
+    update_with_force(rls, previous, source, g, inputs, None);
+}
+
+/// [`update`] with the force that acted over the step: `applied` (N, finite) when given (a
+/// measured force, [`ForceSource::Input`]), the command remembered in `previous` otherwise.
+pub fn update_with_force(
+    rls: &mut Rls,
+    previous: Option<&Sample>,
+    source: AccelerationSource,
+    g: f64,
+    inputs: &Inputs,
+    applied: Option<f64>,
+) {
     let Some(prev) = previous else {
         return;
     };
+    let force = applied.unwrap_or(prev.u);
     let (y, x1r, x2r) = match source {
         AccelerationSource::FiniteDifference => (
             (inputs.x2 - prev.x2) / prev.h,
@@ -59,7 +99,7 @@ pub fn update(
     };
     // One sin_cos for both regressors (the same values as computing each on its own).
     let (s, c) = crate::math::sin_cos(x1r);
-    let pi = regressor_at(y, s, c, x2r, prev.u, g);
+    let pi = regressor_at(y, s, c, x2r, force, g);
     rls.update_at(y, &pi, c, prev.h);
 }
 

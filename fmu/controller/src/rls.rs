@@ -93,6 +93,28 @@
 //! is the disturbance-only update ([`RlsMode::DisturbanceOnly`]: random walk `q`, `p0`, trace
 //! bound `p0`) run after it, at the identified `theta`, so the law keeps the fast disturbance
 //! estimate of the disturbance mode while the parameters come from the informed filter.
+//!
+//! Across the identification update `d-hat` keeps its offset from `d_i`: the offset
+//! `d-hat - d_i` is taken before the update and added to the updated `d_i` after it, and only
+//! then does the disturbance-only update run, at the new parameters:
+//!
+//! ```text
+//! o      = d-hat - d_i                 (before the identification update)
+//! d-hat  = d_i (updated) + o           (after it)
+//! d-hat  = d-hat + K_d (y - Pi^T theta - pi_d d-hat)
+//! ```
+//!
+//! Without the offset the law's `d-hat` and the filter's `d_i` drift apart, and the gap enters
+//! the next identification innovation through the force: the law sets `u` so that its own
+//! prediction `Pi^T theta + pi_d d-hat` meets the target, while the filter predicts with `d_i`.
+//! In every other mode a change of the force changes the next innovation by exactly what the
+//! estimate predicts, and the estimator's first-order response to it vanishes; with the gap it
+//! does not, and early in a run, where the covariance of `[theta2, theta3, d_i]` is nearly
+//! singular, the gap grows from sample to sample. Replayed open loop (recorded inputs, so that
+//! the FMU's own force never reaches the plant) a difference of one ulp in one input then grew
+//! to 1.7 N of force within 1 s. Moving `d-hat` with `d_i` restores the cancellation: the same
+//! replay moves the force by about 3e-14 N (`examples/replay_probe.rs` prints both;
+//! `tests/replay_stability.rs` bounds it).
 
 use crate::error::ParamError;
 use crate::model::Theta;
@@ -109,8 +131,7 @@ pub enum RlsMode {
     /// `theta1` fixed, box projection, bounded covariance.
     Robust = 2,
     /// As [`RlsMode::Robust`], plus a random-walk estimate of the lumped disturbance `d` that the
-    /// law adds to `A-hat` (beyond the paper; see the module documentation). The default.
-    #[default]
+    /// law adds to `A-hat` (beyond the paper; see the module documentation).
     Disturbance = 3,
     /// The disturbance estimate of [`RlsMode::Disturbance`] alone, with the parameters held at
     /// the model: the same random walk, `q` and `p0`, the same regressor `pi_d`; only `d-hat`
@@ -120,9 +141,8 @@ pub enum RlsMode {
     /// The parameters from a Kalman filter with a prior at the model, a drifting disturbance and a
     /// jump test, so that they move only as far as the data inform them; the law's `d-hat` from
     /// the disturbance-only update at those parameters (beyond the paper; see the module
-    /// documentation). Not the default: replayed open loop (inputs recorded elsewhere, so that
-    /// its own force does not move the plant) it amplifies a difference in the last bit of an
-    /// input by orders of magnitude, where mode 3 does not (see the README).
+    /// documentation). The default.
+    #[default]
     Informed = 5,
 }
 
@@ -210,7 +230,7 @@ pub const DEFAULT_DISTURBANCE_DRIFT: f64 = 1.0;
 impl Default for RlsParams {
     fn default() -> Self {
         Self {
-            mode: RlsMode::Disturbance,
+            mode: RlsMode::Informed,
             forgetting: 1.0,
             p0: 100.0,
             // l between 5 cm and 10 m.
@@ -422,7 +442,11 @@ impl Rls {
             RlsMode::Disturbance => self.update_block([1, 2, 3], pi, pi_d, error, h),
             RlsMode::DisturbanceOnly => self.update_block([3], pi, pi_d, error, h),
             RlsMode::Informed => {
+                // The law's d-hat keeps its offset from the identification filter's d_i across
+                // the identification update, so that both move together with the parameters.
+                let offset = self.d_hat - self.ident.d;
                 self.identify(y, pi, pi_d, h);
+                self.d_hat = self.ident.d + offset;
                 // The law's d-hat at the parameters just identified.
                 let at_theta = y - pi.dot(&self.theta) - pi_d * self.d_hat;
                 if at_theta.is_finite() {

@@ -330,7 +330,19 @@ pub fn set_reals<M: CoSimModel, V: Version>(
             return Ok(());
         }
     }
-    set_batch(inst, vrs, values, access, check_real, M::set_real)
+    set_batch(
+        inst,
+        vrs,
+        values,
+        access,
+        |var, value| {
+            if !value.is_finite() && M::accepts_non_finite(var) {
+                return Ok(());
+            }
+            check_real(var, value)
+        },
+        M::set_real,
+    )
 }
 
 /// Sets a batch: every value is checked first (nothing is written if one fails); inputs are then

@@ -259,6 +259,24 @@ impl<M: CoSimModel, V: Version> Instance<M, V> {
     }
 }
 
+/// The status of a call that succeeded, with the model's `warning` if it raised one: sent to
+/// the logger in category `logStatusWarning` (while debug logging is on for it) and returned as
+/// [`Status::Warning`].
+#[inline]
+pub fn warn<M: CoSimModel, V: Version>(inst: &Instance<M, V>, warning: Option<String>) -> Status {
+    match warning {
+        Some(message) => log_warning(inst, &message),
+        None => Status::Ok,
+    }
+}
+
+#[cold]
+#[inline(never)]
+fn log_warning<M: CoSimModel, V: Version>(inst: &Instance<M, V>, message: &str) -> Status {
+    inst.log(Status::Warning, 1, message);
+    Status::Warning
+}
+
 /// Logs a message through a logger that has no instance yet (instantiation errors).
 pub fn log_without_instance<V: Version>(logger: &V::Logger, name: &str, message: &str) {
     let name = CString::new(name.replace('\0', " ")).unwrap_or_default();

@@ -348,9 +348,26 @@ pub trait CoSimModel: Clone + Send + 'static {
     /// state and serve every output of a batch from that.
     fn get_real(&mut self, var: &Variable<Self::Access>) -> Result<f64, ModelError>;
 
-    /// Writes a Real parameter or input. The layer checked that the value is finite, within the
-    /// row's `[min, max]` and that the variable may be set now.
+    /// Writes a Real parameter or input. The layer checked that the value is finite (unless
+    /// [`CoSimModel::accepts_non_finite`] says otherwise), within the row's `[min, max]` and that
+    /// the variable may be set now.
     fn set_real(&mut self, var: &Variable<Self::Access>, value: f64);
+
+    /// Whether Real input `var` takes non-finite values (NaN, infinities) as a legal value, e.g.
+    /// "not measured": the layer then passes them to [`CoSimModel::set_real`] instead of
+    /// rejecting them. False by default: every non-finite value is rejected, naming the
+    /// variable.
+    fn accepts_non_finite(var: &Variable<Self::Access>) -> bool {
+        let _ = var;
+        false
+    }
+
+    /// A warning that the last [`CoSimModel::do_step`] raised, taken once: the layer sends it
+    /// to the logger (category `logStatusWarning`) and returns a warning status from that step.
+    /// `None` by default.
+    fn take_warning(&mut self) -> Option<String> {
+        None
+    }
 
     /// Where the model keeps Real input `var` in the array that
     /// [`CoSimModel::real_inputs_mut`] hands out, if it does: a batch of Real inputs after

@@ -8,7 +8,8 @@ use fmi_export::{
 };
 use prnn_abc::backstepping::Reference;
 use prnn_abc::controller::{
-    AccelerationSource, Controller, ControllerParams, Inputs, Outputs, PhiStart, Sample,
+    AccelerationSource, Controller, ControllerParams, ForceSource, Inputs, Outputs, PhiStart,
+    Sample,
 };
 use prnn_abc::limits::{self, Limit};
 use prnn_abc::qp::Qp;
@@ -47,11 +48,14 @@ pub enum Input {
     X1dDot = 4,
     /// `x1d_ddot`, its second derivative in rad/s^2.
     X1dDdot = 5,
+    /// `u_applied`, the measured force over the last step in N (read with `force_source =
+    /// input`; not one of the controller's [`Inputs`]).
+    UApplied = 6,
 }
 
 impl Input {
     /// The number of inputs.
-    pub const COUNT: usize = 6;
+    pub const COUNT: usize = 7;
 
     /// The place of this input in the model's input array.
     #[inline]
@@ -144,6 +148,7 @@ fn array_from(i: &Inputs) -> [f64; Input::COUNT] {
     a
 }
 
+
 /// The Integer parameters.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum IntParam {
@@ -153,6 +158,8 @@ pub enum IntParam {
     AccelerationSource,
     /// `phi_start`: 0 zero, 1 warm.
     PhiStart,
+    /// `force_source`: 0 command, 1 input (tunable).
+    ForceSource,
 }
 
 impl IntParam {
@@ -161,6 +168,7 @@ impl IntParam {
             Self::RlsMode => p.rls.mode as i32,
             Self::AccelerationSource => p.acceleration_source as i32,
             Self::PhiStart => p.phi_start as i32,
+            Self::ForceSource => p.force_source as i32,
         }
     }
 
@@ -177,6 +185,10 @@ impl IntParam {
             (Self::AccelerationSource, 1) => p.acceleration_source = AccelerationSource::Measured,
             (Self::PhiStart, 0) => p.phi_start = PhiStart::Zero,
             (Self::PhiStart, 1) => p.phi_start = PhiStart::Warm,
+            (Self::ForceSource, _) => match ForceSource::from_code(v) {
+                Some(source) => p.force_source = source,
+                None => return false,
+            },
             _ => return false,
         }
         true
@@ -206,7 +218,7 @@ pub static RLS_MODE: EnumType = EnumType {
         EnumItem {
             name: "disturbance",
             value: 3,
-            description: "robust plus a random-walk estimate of the disturbance, used by the law (beyond the paper; the default)",
+            description: "robust plus a random-walk estimate of the disturbance, used by the law (beyond the paper)",
         },
         EnumItem {
             name: "disturbance_only",
@@ -216,7 +228,24 @@ pub static RLS_MODE: EnumType = EnumType {
         EnumItem {
             name: "informed",
             value: 5,
-            description: "the parameters from a Kalman filter with a prior at the model, a drifting disturbance and a jump test, so they move only as far as the data inform them; the law's d_hat from the disturbance-only update at those parameters (beyond the paper)",
+            description: "the parameters from a Kalman filter with a prior at the model, a drifting disturbance and a jump test, so they move only as far as the data inform them; the law's d_hat from the disturbance-only update at those parameters (beyond the paper; the default)",
+        },
+    ],
+};
+
+/// Which force the estimator takes for the last step (`force_source`).
+pub static FORCE_SOURCE: EnumType = EnumType {
+    name: "ForceSource",
+    items: &[
+        EnumItem {
+            name: "command",
+            value: 0,
+            description: "The FMU's own last force u (the default): right in every closed loop",
+        },
+        EnumItem {
+            name: "input",
+            value: 1,
+            description: "The input u_applied, the force measured over the last step: for replaying logs the FMU did not produce",
         },
     ],
 };
@@ -304,7 +333,7 @@ const fn hi(l: Limit) -> Option<f64> {
 }
 
 /// The variable table of PrnnAbc.
-pub static VARIABLES: [Variable<Access>; 43] = [
+pub static VARIABLES: [Variable<Access>; 45] = [
     // Inputs, held over [t, t+h].
     var!("x1", 0, Real, Input, Continuous, Some("rad"), N, N, &[], Access::Input(Input::X1),
         "Pole angle from upright, counter-clockwise positive (positive leans the top towards -x)"),
@@ -397,6 +426,11 @@ pub static VARIABLES: [Variable<Access>; 43] = [
         "Informed estimator: growth rate of the variance of the identification filter's disturbance, in (rad/s2)^2 per second"),
     var!("rls_jump_threshold", 49, Real, Parameter, Fixed, Some("1"), lo(limits::RLS_JUMP_THRESHOLD), hi(limits::RLS_JUMP_THRESHOLD), &[], Access::Param(|p| &mut p.rls.jump_threshold),
         "Informed estimator: an innovation beyond this many predicted standard deviations is taken for a change of the disturbance"),
+    // The measured force for replays (appended as well).
+    var!("force_source", 50, Enumeration(&FORCE_SOURCE), Parameter, Tunable, None, N, N, &[], Access::IntParam(IntParam::ForceSource),
+        "Force the estimator takes for the last step: command (the FMU's own last u, the default) or input (u_applied, for replaying a log the FMU did not produce)"),
+    var!("u_applied", 51, Real, Input, Continuous, Some("N"), N, N, &[], Access::Input(Input::UApplied),
+        "Force that acted on the cart over the last step, as measured (e.g. the plant's output u_applied); used by the estimator only when force_source = input. NaN or infinite: not measured, the estimator takes the command for that step and the FMU says so once through the logger"),
 ];
 
 /// The units used by [`VARIABLES`].
@@ -516,6 +550,9 @@ pub struct PrnnAbcModel {
     /// from, computed at the first read after a change (the Reference FMUs' dirty flag): a batch
     /// of reads and the step that follows evaluate the law once.
     cache: Option<([f64; Output::COUNT], Qp)>,
+    /// Set by the step in which the first measured force was not finite, and taken by the FMI
+    /// layer right after it ([`CoSimModel::take_warning`]).
+    force_warning: bool,
 }
 
 fn model_error(e: ParamError) -> ModelError {
@@ -531,8 +568,15 @@ impl PrnnAbcModel {
 
     /// Holds `inputs` (as setting each input would).
     pub fn set_inputs(&mut self, inputs: &Inputs) {
+        let u_applied = self.inputs[Input::UApplied.index()];
         self.inputs = array_from(inputs);
+        self.inputs[Input::UApplied.index()] = u_applied;
         self.cache = None;
+    }
+
+    /// Holds the measured force `u_applied` in N (as setting the input would).
+    pub fn set_u_applied(&mut self, u_applied: f64) {
+        self.inputs[Input::UApplied.index()] = u_applied;
     }
 
     /// The outputs for the current inputs, indexed by [`Output`]. Before the end of
@@ -556,7 +600,7 @@ impl PrnnAbcModel {
 }
 
 /// The state format written by [`CoSimModel::serialize`]; bump on any change of layout.
-const STATE_LAYOUT_VERSION: u32 = 3;
+const STATE_LAYOUT_VERSION: u32 = 4;
 
 static STATICS: StaticsCell = StaticsCell::new();
 
@@ -595,6 +639,7 @@ impl CoSimModel for PrnnAbcModel {
             inputs: array_from(&Inputs::default()),
             controller: None,
             cache: None,
+            force_warning: false,
         }
     }
 
@@ -621,6 +666,10 @@ impl CoSimModel for PrnnAbcModel {
             Access::Output(_) | Access::IntParam(_) | Access::Time => return,
         }
         self.cache = None;
+    }
+
+    fn accepts_non_finite(var: &Variable<Access>) -> bool {
+        matches!(var.access, Access::Input(Input::UApplied))
     }
 
     #[inline]
@@ -698,20 +747,40 @@ impl CoSimModel for PrnnAbcModel {
             .as_mut()
             .ok_or_else(|| ModelError("the model is not initialized".into()))?;
         let inputs = inputs_from(&self.inputs);
+        let u_applied = self.inputs[Input::UApplied.index()];
+        let substituted = c.substituted_forces;
         match &self.cache {
             // The QP the outputs at t came from: the law is evaluated once per period.
-            Some((_, qp)) => c.step_with_qp(&inputs, qp, h),
-            None => c.step(&inputs, h),
+            Some((_, qp)) => c.step_with_force(&inputs, qp, h, u_applied),
+            None => {
+                let (_, qp) = c.qp(&inputs);
+                c.step_with_force(&inputs, &qp, h, u_applied)
+            }
+        }
+        if substituted == 0 && c.substituted_forces > 0 {
+            self.force_warning = true;
         }
         self.cache = None;
         Ok(())
+    }
+
+    fn take_warning(&mut self) -> Option<String> {
+        if !std::mem::take(&mut self.force_warning) {
+            return None;
+        }
+        let u_applied = self.inputs[Input::UApplied.index()];
+        Some(format!(
+            "u_applied = {u_applied} is not finite: with force_source = input the estimator took \
+             the FMU's own force u for this step, and does so for every step whose u_applied is \
+             not finite (said once)"
+        ))
     }
 
     fn serialize(&self, out: &mut Vec<u8>) {
         let mut w = Writer(out);
         w.u32(STATE_LAYOUT_VERSION);
         write_params(&mut w, &self.params);
-        // x1, x2, x2_dot, x1d, x1d_dot, x1d_ddot: the order of [`Input`].
+        // x1, x2, x2_dot, x1d, x1d_dot, x1d_ddot, u_applied: the order of [`Input`].
         for &v in &self.inputs {
             w.f64(v);
         }
@@ -726,6 +795,7 @@ impl CoSimModel for PrnnAbcModel {
             c.rls.ident.last_y.iter().for_each(|&v| w.f64(v));
             w.f64(c.rls.ident.second_difference_ms);
             w.u32(c.rls.ident.samples);
+            w.u32(c.substituted_forces);
             w.bool(c.previous.is_some());
             if let Some(s) = c.previous {
                 [s.x1, s.x2, s.u, s.h].into_iter().for_each(|v| w.f64(v));
@@ -745,8 +815,14 @@ impl CoSimModel for PrnnAbcModel {
         // values that only fmi*ExitInitializationMode judges.
         let params = read_params(&mut r)?;
         let mut inputs = [0.0; Input::COUNT];
-        for f in &mut inputs {
-            *f = finite(r.f64()?, "input")?;
+        for (i, f) in inputs.iter_mut().enumerate() {
+            let v = r.f64()?;
+            // A non-finite u_applied is a legal input: "not measured".
+            *f = if i == Input::UApplied.index() {
+                v
+            } else {
+                finite(v, "input")?
+            };
         }
         let controller = if r.bool()? {
             // After initialization the controller's parameters are the model's (tunable ones
@@ -766,6 +842,7 @@ impl CoSimModel for PrnnAbcModel {
                 *v = finite(r.f64()?, "RLS state")?;
             }
             rls.ident.samples = r.u32()?;
+            let substituted_forces = r.u32()?;
             let previous = if r.bool()? {
                 let s = Sample {
                     x1: finite(r.f64()?, "sample")?,
@@ -787,6 +864,7 @@ impl CoSimModel for PrnnAbcModel {
                 phi,
                 rls,
                 previous,
+                substituted_forces,
             })
         } else {
             None
@@ -797,6 +875,7 @@ impl CoSimModel for PrnnAbcModel {
             inputs,
             controller,
             cache: None,
+            force_warning: false,
         })
     }
 }

@@ -462,7 +462,8 @@ pub fn fmi2DoStep<M: CoSimModel>(
         instance::check_step(inst.current.time, inst.current.stop_time, t, h)?;
         inst.current.model.do_step(t, h)?;
         inst.current.time = t + h;
-        Ok(Status::Ok)
+        let warning = inst.current.model.take_warning();
+        Ok(instance::warn(inst, warning))
     })
 }
 

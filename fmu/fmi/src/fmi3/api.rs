@@ -621,6 +621,7 @@ pub unsafe fn fmi3DoStep<M: CoSimModel>(
         instance::check_step(inst.current.time, inst.current.stop_time, t, h)?;
         inst.current.model.do_step(t, h)?;
         inst.current.time = t + h;
+        let warning = inst.current.model.take_warning();
         // SAFETY: all four checked non-null above.
         unsafe {
             *event_handling_needed = 0;
@@ -628,7 +629,7 @@ pub unsafe fn fmi3DoStep<M: CoSimModel>(
             *early_return = 0;
             *last_successful_time = t + h;
         }
-        Ok(Status::Ok)
+        Ok(instance::warn(inst, warning))
     })
 }
 
