@@ -55,7 +55,15 @@ fn names_and_defaults_are_the_specified_ones() {
             ScalarVariableElement::Enumeration
         )
     };
-    for input in ["x1", "x2", "x2_dot", "x1d", "x1d_dot", "x1d_ddot", "u_applied"] {
+    for input in [
+        "x1",
+        "x2",
+        "x2_dot",
+        "x1d",
+        "x1d_dot",
+        "x1d_ddot",
+        "u_applied",
+    ] {
         assert_eq!(real_start(input), Some(0.0), "{input}");
     }
     for (name, value) in [

@@ -8,6 +8,9 @@
 //! exactly the pairing the controller's `acceleration_source = measured` regresses (the
 //! regressor at the current state with the force of the last step), so with the true parameters
 //! and no disturbance the regression holds exactly. It does not depend on the inputs set at t.
+//!
+//! `u_applied` at t is the `u` held over the step that ended at t (0 N before the first step),
+//! the force that regression pairs with; setting `u` at t does not change it.
 
 use crate::limits;
 use fmi_export::codec::{Reader, Writer};
@@ -33,7 +36,7 @@ impl Default for AnalyticSettings {
 pub type CartPoleParams = PlantParams<AnalyticSettings>;
 
 /// The variable table of CartPole.
-pub static VARIABLES: [Variable<Access<AnalyticSettings>>; 17] = plant_fmu::plant_variables!(
+pub static VARIABLES: [Variable<Access<AnalyticSettings>>; 18] = plant_fmu::plant_variables!(
     "Pole angular acceleration: the model's x2' at the current state under the u and d held over the last step (0 N, 0 rad/s2 before the first step); no direct feedthrough";
     plant::row("substeps", 30, VarType::Integer, fmi_export::Causality::Parameter,
         fmi_export::Variability::Fixed, None, plant::lo(limits::SUBSTEPS), plant::hi(limits::SUBSTEPS),
@@ -51,6 +54,9 @@ pub struct CartPoleModel {
     pub params: CartPoleParams,
     /// Inputs set since the last communication point; they act in the next step.
     pub inputs: PlantInputs,
+    /// The force in N that acted on the cart over the last completed step (the `u` held over
+    /// it): the output `u_applied`, 0 before the first step.
+    pub u_applied: f64,
     /// The plant, present from the end of initialization on.
     pub plant: Option<AnalyticPlant>,
 }
@@ -65,11 +71,12 @@ impl CartPoleModel {
         )
     }
 
-    /// The outputs now: the plant's state (before initialization, the initial state).
+    /// The outputs now: the plant's state (before initialization, the initial state) and the
+    /// force of the last step.
     pub fn readings(&self) -> Readings {
         match &self.plant {
-            Some(p) => Readings::of(p),
-            None => Readings::of(&Self::initial_plant(&self.params)),
+            Some(p) => Readings::of(p, self.u_applied),
+            None => Readings::of(&Self::initial_plant(&self.params), self.u_applied),
         }
     }
 
@@ -80,7 +87,7 @@ impl CartPoleModel {
 }
 
 /// The state format written by [`CoSimModel::serialize`]; bump on any change of layout.
-const STATE_LAYOUT_VERSION: u32 = 1;
+const STATE_LAYOUT_VERSION: u32 = 2;
 
 static STATICS: StaticsCell = StaticsCell::new();
 
@@ -116,10 +123,11 @@ impl CoSimModel for CartPoleModel {
         next.set_force(self.inputs.u);
         next.set_disturbance(self.inputs.d);
         next.step(h);
-        if !Readings::of(&next).is_finite() {
+        if !Readings::of(&next, self.inputs.u).is_finite() {
             return Err(plant::non_finite_step(t, h, &self.inputs));
         }
         self.plant = Some(next);
+        self.u_applied = self.inputs.u;
         Ok(())
     }
 
@@ -127,6 +135,7 @@ impl CoSimModel for CartPoleModel {
         let mut w = Writer(out);
         w.u32(STATE_LAYOUT_VERSION);
         plant::write_params_and_inputs(&mut w, &VARIABLES, &self.params, &self.inputs);
+        w.f64(self.u_applied);
         w.bool(self.plant.is_some());
         if let Some(p) = &self.plant {
             let s = p.state;
@@ -146,6 +155,7 @@ impl CoSimModel for CartPoleModel {
         }
         let mut params = CartPoleParams::default();
         let inputs = plant::read_params_and_inputs(&mut r, &VARIABLES, &mut params)?;
+        let u_applied = plant::finite(r.f64()?, "u_applied")?;
         let plant = if r.bool()? {
             let mut v = [0.0; 6];
             for x in &mut v {
@@ -169,6 +179,7 @@ impl CoSimModel for CartPoleModel {
         Ok(Self {
             params,
             inputs,
+            u_applied,
             plant,
         })
     }

@@ -8,6 +8,10 @@
 //! the first step): rapier has no closed-form `x2'`, and this is what its integrator applied.
 //! With `dt = h` it is the mean over the communication step.
 //!
+//! `u_applied` at a communication point is the `u` held over the communication step that ended
+//! there (every rapier step of it ran under that force; 0 N before the first step); setting `u`
+//! does not change it.
+//!
 //! The FMU state holds the whole rapier world (rapier's serde snapshot, see
 //! `plant_rapier::RapierCartPole::to_bytes`), so a restored instance continues bit-identically.
 
@@ -112,7 +116,7 @@ const fn setting(
 }
 
 /// The variable table of CartPoleRapier.
-pub static VARIABLES: [Variable<Access<RapierFmuSettings>>; 23] = plant_fmu::plant_variables!(
+pub static VARIABLES: [Variable<Access<RapierFmuSettings>>; 24] = plant_fmu::plant_variables!(
     "Pole angular acceleration: the mean over the last rapier step, (x2 after - x2 before)/(h/n) under the u and d held over it (0 before the first step); no direct feedthrough";
     setting("dt", 30, Some("s"), limits::DT, Access::Param(|p| &mut p.settings.dt),
         "Rapier time step; a step of h runs n = round(h/dt) (at least 1) rapier steps of h/n"),
@@ -160,6 +164,9 @@ pub struct CartPoleRapierModel {
     pub params: CartPoleRapierParams,
     /// Inputs set since the last communication point; they act in the next step.
     pub inputs: PlantInputs,
+    /// The force in N that acted on the cart over the last completed step (the `u` held over
+    /// it): the output `u_applied`, 0 before the first step.
+    pub u_applied: f64,
     /// The plant, present from the end of initialization on.
     pub plant: Option<RapierCartPole>,
 }
@@ -175,10 +182,11 @@ impl CartPoleRapierModel {
     }
 
     /// The outputs now: the plant's state (before initialization, the initial state, which is
-    /// exactly what a freshly built plant reads, and `x2_dot = 0`).
+    /// exactly what a freshly built plant reads, and `x2_dot = 0`) and the force of the last
+    /// step (`u_applied`, 0 before the first).
     pub fn readings(&self) -> Readings {
         match &self.plant {
-            Some(p) => Readings::of(p),
+            Some(p) => Readings::of(p, self.u_applied),
             None => {
                 let x = self.params.initial;
                 Readings {
@@ -187,6 +195,7 @@ impl CartPoleRapierModel {
                     x2_dot: 0.0,
                     x: x.xc,
                     v: x.vc,
+                    u_applied: self.u_applied,
                 }
             }
         }
@@ -235,7 +244,7 @@ impl CartPoleRapierModel {
 }
 
 /// The state format written by [`CoSimModel::serialize`]; bump on any change of layout.
-const STATE_LAYOUT_VERSION: u32 = 1;
+const STATE_LAYOUT_VERSION: u32 = 2;
 
 static STATICS: StaticsCell = StaticsCell::new();
 
@@ -283,10 +292,11 @@ impl CoSimModel for CartPoleRapierModel {
         next.step(h);
         // Rapier neutralizes non-finite states itself (its quarantine freezes the bodies), so
         // that is a failed step too.
-        if next.quarantined() || !Readings::of(&next).is_finite() {
+        if next.quarantined() || !Readings::of(&next, self.inputs.u).is_finite() {
             return Err(plant::non_finite_step(t, h, &self.inputs));
         }
         self.plant = Some(next);
+        self.u_applied = self.inputs.u;
         Ok(())
     }
 
@@ -294,6 +304,7 @@ impl CoSimModel for CartPoleRapierModel {
         let mut w = Writer(out);
         w.u32(STATE_LAYOUT_VERSION);
         plant::write_params_and_inputs(&mut w, &VARIABLES, &self.params, &self.inputs);
+        w.f64(self.u_applied);
         w.bool(self.plant.is_some());
         if let Some(p) = &self.plant {
             let bytes = p.to_bytes();
@@ -312,6 +323,7 @@ impl CoSimModel for CartPoleRapierModel {
         }
         let mut params = CartPoleRapierParams::default();
         let inputs = plant::read_params_and_inputs(&mut r, &VARIABLES, &mut params)?;
+        let u_applied = plant::finite(r.f64()?, "u_applied")?;
         let plant = if r.bool()? {
             let len = r.u32()? as usize;
             let rest = r.rest();
@@ -337,6 +349,7 @@ impl CoSimModel for CartPoleRapierModel {
         Ok(Self {
             params,
             inputs,
+            u_applied,
             plant,
         })
     }

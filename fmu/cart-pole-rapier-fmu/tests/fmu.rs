@@ -6,6 +6,8 @@
 
 #[path = "../../plant-fmu/testing/harness.rs"]
 mod harness;
+#[path = "../../plant-fmu/testing/model_structure.rs"]
+mod model_structure;
 
 use cart_pole_rapier_fmu::CartPoleRapierModel as M;
 use fmi_export::snapshot::{self, Snapshot};
@@ -76,6 +78,26 @@ fn outputs_are_the_plant_driven_directly_in_both_versions_bit_for_bit() {
         initialized(V3::<M>::new()),
         &run_plant(),
         STEPS,
+    );
+}
+
+#[test]
+fn u_applied_is_the_force_held_over_the_last_step_in_both_versions() {
+    let mut v2 = V2::<M>::new();
+    configure(&mut v2);
+    harness::assert_u_applied_is_the_force_of_the_last_step::<M>(v2);
+    let mut v3 = V3::<M>::new();
+    configure(&mut v3);
+    harness::assert_u_applied_is_the_force_of_the_last_step::<M>(v3);
+    let var = M::variable_by_name("u_applied").unwrap();
+    assert_eq!((var.vr, var.unit), (15, Some("N")));
+}
+
+#[test]
+fn every_output_u_applied_included_declares_no_dependencies_in_both_versions() {
+    assert_eq!(
+        model_structure::assert_outputs_declare_no_dependencies::<M>(),
+        ["x1", "x2", "x2_dot", "x", "v", "u_applied"]
     );
 }
 

@@ -27,13 +27,7 @@ fn main() {
     ];
     println!(
         "{:<34} {:<17} {:>10} {:>12} {:>10} {:>12} {:>12}",
-        "recording",
-        "rls_mode",
-        "1 ulp: N",
-        "at",
-        "16 dig.: N",
-        "gain N/(rad/s)",
-        "gain spread"
+        "recording", "rls_mode", "1 ulp: N", "at", "16 dig.: N", "gain N/(rad/s)", "gain spread"
     );
     for mode in modes {
         let mut recordings = Vec::new();

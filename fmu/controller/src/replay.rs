@@ -172,7 +172,9 @@ pub fn round_to_digits(v: f64, digits: usize) -> f64 {
 /// The sample indices a stability probe changes: 1 to 50 (early in a run, where an estimator's
 /// covariance is far from converged) and a spread of later ones, all below `len`.
 pub fn probed_samples(len: usize) -> Vec<usize> {
-    let later = [60, 80, 100, 150, 200, 300, 500, 700, 1000, 2000, 5000, 10000, 15000];
+    let later = [
+        60, 80, 100, 150, 200, 300, 500, 700, 1000, 2000, 5000, 10000, 15000,
+    ];
     (1..=50).chain(later).filter(|&k| k < len).collect()
 }
 

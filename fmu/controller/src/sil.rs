@@ -19,8 +19,9 @@ use core::fmt::{self, Write};
 pub enum Case {
     /// `scenarios/regulation-0.2.toml`: the exact model, bounds of ±10 N, the estimator off.
     Regulation,
-    /// The default estimator (`rls_mode = 3`) with the controller's model 1.5 times the plant's
-    /// (`m_c = 1.5` kg, `m = 0.15` kg, `l = 0.75` m) and a disturbance `d = 0.1 sin 2t` rad/s^2
+    /// The default estimator (`rls_mode = 5`, informed) with the controller's model 1.5 times
+    /// the plant's (`m_c = 1.5` kg, `m = 0.15` kg, `l = 0.75` m) and a disturbance
+    /// `d = 0.1 sin 2t` rad/s^2
     /// on the plant: the estimator and the law's every branch run.
     Adaptive,
 }

@@ -79,7 +79,10 @@ fn replay(params: ControllerParams, inputs: &[Inputs], forces: &[f64]) -> (Theta
         let u_applied = if k == 0 { f64::NAN } else { forces[k - 1] };
         c.step_with_force(i, &qp, STEP, u_applied);
     }
-    assert_eq!(c.substituted_forces, 0, "the first point has no update to substitute for");
+    assert_eq!(
+        c.substituted_forces, 0,
+        "the first point has no update to substitute for"
+    );
     (c.rls.theta, c.rls.d_hat)
 }
 
@@ -90,7 +93,13 @@ fn watched(params: ControllerParams, inputs: &[Inputs], forces: &[f64]) -> (Thet
     let mut previous: Option<Sample> = None;
     for (i, &u) in inputs.iter().zip(forces) {
         let i = i.saturated();
-        update(&mut rls, previous.as_ref(), params.acceleration_source, params.model.g, &i);
+        update(
+            &mut rls,
+            previous.as_ref(),
+            params.acceleration_source,
+            params.model.g,
+            &i,
+        );
         previous = Some(Sample {
             x1: i.x1,
             x2: i.x2,

@@ -26,7 +26,11 @@ fn assert_replay_stable(rec: &Recording) -> Stability {
     assert_eq!(rec.params.rls.mode, RlsMode::Informed, "the default mode");
     let s = probe(rec);
     println!("{}: {s:?}", rec.name);
-    assert_eq!(s.unchanged, 0.0, "{}: the replay retraces the loop", rec.name);
+    assert_eq!(
+        s.unchanged, 0.0,
+        "{}: the replay retraces the loop",
+        rec.name
+    );
     assert!(
         s.worst_ulp <= ROUNDING_LEVEL,
         "{}: one ulp of {} at sample {} moved the force by {:e} N",

@@ -7,7 +7,11 @@
 //! Semantics common to both: the inputs `u` (N, force on the cart along +x) and `d` (rad/s^2,
 //! entering `x2'`) set at a communication point t are held over [t, t+h]; the outputs at a
 //! communication point are the plant's state at that time, before any input of that point acts
-//! (no direct feedthrough). `x2_dot` is defined by each plant (see its model).
+//! (no direct feedthrough). `x2_dot` is defined by each plant (see its model). The output
+//! `u_applied` (N) is the force that acted on the cart over the last completed step: exactly the
+//! `u` held over it, 0 before the first step. It is part of the state, not of the inputs: setting
+//! `u` between steps does not change it, so connecting it to a controller's input makes no
+//! algebraic loop.
 
 #![warn(missing_docs)]
 
@@ -41,25 +45,37 @@ pub struct Readings {
     pub x: f64,
     /// Cart velocity along +x in m/s.
     pub v: f64,
+    /// Force in N applied to the cart over the last completed step (the input `u` held over
+    /// it); 0 before the first step.
+    pub u_applied: f64,
 }
 
 impl Readings {
-    /// The readings of `plant` after its last step.
-    pub fn of(plant: &impl Plant) -> Self {
+    /// The readings of `plant` after its last step, which ran under the force `u_applied` in N
+    /// (0 before the first step).
+    pub fn of(plant: &impl Plant, u_applied: f64) -> Self {
         Self {
             x1: plant.x1(),
             x2: plant.x2(),
             x2_dot: plant.x2_dot(),
             x: plant.cart_position(),
             v: plant.cart_velocity(),
+            u_applied,
         }
     }
 
     /// Whether every reading is finite.
     pub fn is_finite(&self) -> bool {
-        [self.x1, self.x2, self.x2_dot, self.x, self.v]
-            .iter()
-            .all(|v| v.is_finite())
+        [
+            self.x1,
+            self.x2,
+            self.x2_dot,
+            self.x,
+            self.v,
+            self.u_applied,
+        ]
+        .iter()
+        .all(|v| v.is_finite())
     }
 }
 
@@ -179,7 +195,7 @@ impl<S: Copy> Access<S> {
 }
 
 /// The variable table of a plant FMU: the rows both plants share (inputs `u`, `d`; outputs `x1`,
-/// `x2`, `x2_dot`, `x`, `v`; parameters `g`, `m_c`, `m`, `l`, `x1_0`, `x2_0`, `x_0`, `v_0`, all
+/// `x2`, `x2_dot`, `x`, `v`, `u_applied`; parameters `g`, `m_c`, `m`, `l`, `x1_0`, `x2_0`, `x_0`, `v_0`, all
 /// fixed after initialization, ranges from [`crate::limits`]) followed by the plant's own rows.
 /// `$x2_dot` is the description of `x2_dot`, which each plant defines.
 #[macro_export]
@@ -205,6 +221,8 @@ macro_rules! plant_variables {
                 "Cart position along +x"),
             row("v", 14, R, Output, Continuous, Some("m/s"), N, N, Access::Output(|o| o.v),
                 "Cart velocity along +x"),
+            row("u_applied", 15, R, Output, Continuous, Some("N"), N, N, Access::Output(|o| o.u_applied),
+                "Force applied to the cart over the last completed step (the input u held over it); 0 before the first step. A state: it does not depend directly on any input, so connecting it to the controller's u_applied makes no algebraic loop"),
             row("g", 20, R, Parameter, Fixed, Some("m/s2"), lo(lim::G), hi(lim::G), Access::Param(|p| &mut p.model.g),
                 "Gravitational acceleration"),
             row("m_c", 21, R, Parameter, Fixed, Some("kg"), lo(lim::M_C), hi(lim::M_C), Access::Param(|p| &mut p.model.m_c),
@@ -230,10 +248,10 @@ macro_rules! plant_variables {
 
 /// The `CoSimModel` items that both plant FMUs share, for the body of their `impl CoSimModel`:
 /// the tables (the invoking module's `VARIABLES`, `UNITS` and `STATICS`), a new instance with
-/// `<$params>::default()`, no inputs and no plant yet, and the get and set of reals and integers
-/// through [`Access`]. Every parameter of a plant is fixed, so `validate_tunable` has nothing to
-/// check. The model struct has the fields `params`, `inputs` and `plant` (an `Option`) and a
-/// method `readings()`.
+/// `<$params>::default()`, no inputs, no force applied yet (`u_applied = 0`) and no plant yet, and
+/// the get and set of reals and integers through [`Access`]. Every parameter of a plant is fixed,
+/// so `validate_tunable` has nothing to check. The model struct has the fields `params`,
+/// `inputs`, `u_applied` (f64, N) and `plant` (an `Option`) and a method `readings()`.
 #[macro_export]
 macro_rules! plant_model_common {
     ($params:ty) => {
@@ -253,6 +271,7 @@ macro_rules! plant_model_common {
             Self {
                 params: <$params>::default(),
                 inputs: $crate::PlantInputs::default(),
+                u_applied: 0.0,
                 plant: None,
             }
         }

@@ -48,6 +48,8 @@ pub trait Fmi {
     fn serialize(&mut self, s: *mut std::ffi::c_void) -> Vec<u8>;
     /// Deserializes a blob into a new FMU state.
     fn deserialize(&mut self, bytes: &[u8]) -> Option<*mut std::ffi::c_void>;
+    /// Resets the instance and enters initialization mode again (as after instantiation).
+    fn reset(&mut self) -> bool;
 }
 
 /// An FMI 2.0 instance of `M` in initialization mode.
@@ -137,6 +139,11 @@ impl<M: CoSimModel> Fmi for V2<M> {
             f2::fmi2DeSerializeFMUstate::<M>(self.0, bytes.as_ptr().cast(), bytes.len(), &mut s)
         };
         (st == FMI2_OK).then_some(s)
+    }
+    fn reset(&mut self) -> bool {
+        f2::fmi2Reset::<M>(self.0) == FMI2_OK
+            && f2::fmi2SetupExperiment::<M>(self.0, 0, 0.0, 0.0, 0, 0.0) == FMI2_OK
+            && f2::fmi2EnterInitializationMode::<M>(self.0) == FMI2_OK
     }
 }
 
@@ -257,6 +264,10 @@ impl<M: CoSimModel> Fmi for V3<M> {
         };
         (st == FMI3_OK).then_some(s)
     }
+    fn reset(&mut self) -> bool {
+        f3::fmi3Reset::<M>(self.0) == FMI3_OK
+            && f3::fmi3EnterInitializationMode::<M>(self.0, 0, 0.0, 0.0, 0, 0.0) == FMI3_OK
+    }
 }
 
 /// The inputs of step k: a force and a disturbance that change every step.
@@ -349,37 +360,41 @@ pub fn check_declared_ranges<M: CoSimModel>() -> usize {
     checked
 }
 
-/// The readings (`x1, x2, x2_dot, x, v`, as bits) of `plant` driven directly over `steps` steps
-/// with the inputs of [`inputs_at`] and the step sizes of [`step_size`], at every point.
+/// The readings (`x1, x2, x2_dot, x, v` and `u_applied`, the force held over the last step, as
+/// bits) of `plant` driven directly over `steps` steps with the inputs of [`inputs_at`] and the
+/// step sizes of [`step_size`], at every point.
 pub fn drive_directly(plant: &mut dyn prnn_abc::plant::Plant, steps: usize) -> Vec<u64> {
-    let read = |p: &dyn prnn_abc::plant::Plant| {
+    let read = |p: &dyn prnn_abc::plant::Plant, u_applied: f64| {
         [
             p.x1(),
             p.x2(),
             p.x2_dot(),
             p.cart_position(),
             p.cart_velocity(),
+            u_applied,
         ]
         .map(f64::to_bits)
     };
     let mut trace = Vec::new();
     let mut t = 0.0;
+    let mut u_applied = 0.0;
     for k in 0..steps {
-        trace.extend(read(plant));
+        trace.extend(read(plant, u_applied));
         let (u, d) = inputs_at(t);
         plant.set_force(u);
         plant.set_disturbance(d);
         let h = step_size(k);
         plant.step(h);
+        u_applied = u;
         t += h;
     }
-    trace.extend(read(plant));
+    trace.extend(read(plant, u_applied));
     trace
 }
 
 /// The outputs of the initialized instances `v2` and `v3` of model `M` over `steps` steps equal
 /// `direct` (the plant driven directly, [`drive_directly`]) bit for bit, and are the plant's
-/// five readings.
+/// five readings and `u_applied`.
 pub fn assert_outputs_are_the_plant<M: CoSimModel>(
     mut v2: impl Fmi,
     mut v3: impl Fmi,
@@ -388,7 +403,9 @@ pub fn assert_outputs_are_the_plant<M: CoSimModel>(
 ) {
     assert_eq!(
         outputs::<M>(),
-        ["x1", "x2", "x2_dot", "x", "v"].map(vr::<M>).to_vec()
+        ["x1", "x2", "x2_dot", "x", "v", "u_applied"]
+            .map(vr::<M>)
+            .to_vec()
     );
     let (a, _) = run::<M>(&mut v2, 0, 0.0, steps);
     let (b, _) = run::<M>(&mut v3, 0, 0.0, steps);
@@ -401,4 +418,69 @@ pub fn assert_outputs_are_the_plant<M: CoSimModel>(
         b == direct,
         "FMI 3.0 differs from the plant driven directly"
     );
+}
+
+/// The output `u_applied` of `fresh` (an instance of plant `M` in initialization mode): 0 before
+/// the first step, also after `u` is set; after every step exactly the `u` held over it (the last
+/// value set before the step, bit for bit), whatever `u` is set to after the step; a restored FMU
+/// state brings back its value; a reset sets it to 0 again.
+pub fn assert_u_applied_is_the_force_of_the_last_step<M: CoSimModel>(mut fresh: impl Fmi) {
+    let (u, applied) = (vr::<M>("u"), vr::<M>("u_applied"));
+    let bits = |fmu: &mut dyn Fmi| fmu.get(&[applied])[0].to_bits();
+    assert_eq!(
+        bits(&mut fresh),
+        0f64.to_bits(),
+        "u_applied before initialization"
+    );
+    assert!(fresh.set(&[u], &[3.5]));
+    assert_eq!(
+        bits(&mut fresh),
+        0f64.to_bits(),
+        "setting u changed u_applied"
+    );
+    assert!(fresh.exit_init());
+    let mut fmu = fresh;
+    assert_eq!(
+        bits(&mut fmu),
+        0f64.to_bits(),
+        "u_applied before the first step"
+    );
+    let mut held = 0.0f64;
+    let mut t = 0.0;
+    let mut saved = None;
+    for k in 0..40 {
+        // Two values set at this point: the second is the one held over the step.
+        let (a, _) = inputs_at(t + 0.37);
+        let (b, _) = inputs_at(t);
+        for value in [a - 1.0, b] {
+            assert!(fmu.set(&[u], &[value]));
+            assert_eq!(
+                bits(&mut fmu),
+                held.to_bits(),
+                "setting u changed u_applied"
+            );
+        }
+        if k == 20 {
+            saved = Some((fmu.get_state(), held));
+        }
+        let h = step_size(k);
+        assert!(fmu.step(t, h));
+        t += h;
+        held = b;
+        assert_eq!(
+            bits(&mut fmu),
+            held.to_bits(),
+            "u_applied is not the u held over the step"
+        );
+    }
+    let (state, at_save) = saved.expect("saved at step 20");
+    assert_ne!(at_save.to_bits(), held.to_bits());
+    assert!(fmu.set_state(state));
+    assert_eq!(
+        bits(&mut fmu),
+        at_save.to_bits(),
+        "u_applied of the restored state"
+    );
+    assert!(fmu.reset());
+    assert_eq!(bits(&mut fmu), 0f64.to_bits(), "u_applied after a reset");
 }

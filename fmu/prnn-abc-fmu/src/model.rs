@@ -148,7 +148,6 @@ fn array_from(i: &Inputs) -> [f64; Input::COUNT] {
     a
 }
 
-
 /// The Integer parameters.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum IntParam {

@@ -114,13 +114,19 @@ fn a_missing_measurement_with_force_source_input_warns_once_and_names_u_applied(
         statuses.push(period(c, k as f64 * 1e-3, 0.1 - 1e-4 * k as f64, u_applied));
     }
     for (k, &(set, step)) in statuses.iter().enumerate() {
-        assert_eq!(set, FMI3_OK, "set at {k}: a non-finite u_applied is accepted");
+        assert_eq!(
+            set, FMI3_OK,
+            "set at {k}: a non-finite u_applied is accepted"
+        );
         let expected = if k == 5 { FMI3_WARNING } else { FMI3_OK };
         assert_eq!(step, expected, "step at {k}");
     }
     let w = warnings(&log);
     assert_eq!(w.len(), 1, "{w:?}");
-    assert!(w[0].contains("u_applied") && w[0].contains("force_source = input"), "{w:?}");
+    assert!(
+        w[0].contains("u_applied") && w[0].contains("force_source = input"),
+        "{w:?}"
+    );
     f3::fmi3FreeInstance::<M>(c);
 }
 
@@ -173,7 +179,10 @@ fn force_source_is_tunable_in_step_mode_and_checks_its_items() {
     let get = || {
         let mut v = -1i64;
         // SAFETY: one-element arrays.
-        assert_eq!(unsafe { f3::fmi3GetInt64::<M>(c, &fs, 1, &mut v, 1) }, FMI3_OK);
+        assert_eq!(
+            unsafe { f3::fmi3GetInt64::<M>(c, &fs, 1, &mut v, 1) },
+            FMI3_OK
+        );
         v
     };
     assert_eq!(period(c, 0.0, 0.1, 0.0), (FMI3_OK, FMI3_OK));
@@ -181,7 +190,10 @@ fn force_source_is_tunable_in_step_mode_and_checks_its_items() {
     assert_eq!(unsafe { f3::fmi3SetInt64::<M>(c, &fs, 1, &1, 1) }, FMI3_OK);
     assert_eq!(get(), 1);
     // SAFETY: one-element arrays.
-    assert_eq!(unsafe { f3::fmi3SetInt64::<M>(c, &fs, 1, &2, 1) }, FMI3_ERROR);
+    assert_eq!(
+        unsafe { f3::fmi3SetInt64::<M>(c, &fs, 1, &2, 1) },
+        FMI3_ERROR
+    );
     assert_eq!(get(), 1, "a rejected value changes nothing");
     let errors: Vec<_> = log
         .lock()
@@ -190,6 +202,9 @@ fn force_source_is_tunable_in_step_mode_and_checks_its_items() {
         .filter(|(s, _)| *s == FMI3_ERROR)
         .map(|(_, m)| m.clone())
         .collect();
-    assert!(errors.iter().any(|m| m.contains("force_source")), "{errors:?}");
+    assert!(
+        errors.iter().any(|m| m.contains("force_source")),
+        "{errors:?}"
+    );
     f3::fmi3FreeInstance::<M>(c);
 }

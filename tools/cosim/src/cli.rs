@@ -82,8 +82,9 @@ pub enum UserCommand {
     /// bindings) with a fixed-step Jacobi scheme: at each communication point every connected
     /// output is read, then every connected input set, then every component steps. Writes
     /// DIR/NAME.csv with time and every connected variable as COMPONENT.VARIABLE. Without FILE,
-    /// packages the FMUs and writes target/ssp/ClosedLoop-CartPole.ssp and
-    /// ClosedLoop-CartPoleRapier.ssp.
+    /// packages the FMUs and writes target/ssp/ClosedLoop-CartPole.ssp,
+    /// ClosedLoop-CartPoleRapier.ssp and their -MeasuredForce variants (plant.u_applied to the
+    /// controller's u_applied, force_source = input).
     Ssp {
         /// The SSP file.
         file: Option<PathBuf>,
@@ -191,7 +192,7 @@ pub enum UserCommand {
     /// The estimator's robustness sweep: seeded draws of model error (m_c, m, l each within
     /// +-50 % on its own), disturbance (none, constant, step or sine), sensor noise and initial
     /// angle, tracking (pi/30) sin t for 20 s, each run in process with the disturbance RLS
-    /// (rls_mode 3, the FMU's default) and the informed estimator (rls_mode 5). Prints the share of
+    /// (rls_mode 3) and the informed estimator (rls_mode 5, the FMU's default). Prints the share of
     /// runs whose final estimates of 1/l and 1/(l (m_c + m)) are closer to the truth than the
     /// controller's model, and writes DIR/runs.csv and DIR/summary.json.
     EstimatorSweep {

@@ -13,8 +13,8 @@
 //! | `exact-qp-dob` | + disturbance estimate | `exact-qp` with `A + d-hat` |
 //! | `lqr-dob` | + disturbance estimate | `lqr` with the feedforward `-d-hat / b` |
 //! | `mpc-dob` | + disturbance estimate | offset-free `mpc`: its prediction carries `d-hat` |
-//! | `prnn-abc` | + parameter adaptation | the FMU with the informed estimator (`rls_mode = 5`): `theta2`, `theta3` identified with a prior at the model, `d-hat` as in `prnn-abc-dob` |
-//! | `prnn-abc-disturbance-rls` | + parameter adaptation | the FMU's default, the disturbance RLS (`rls_mode = 3`): `d-hat` and `theta2`, `theta3` in one RLS |
+//! | `prnn-abc` | + parameter adaptation | the FMU at its default, the informed estimator (`rls_mode = 5`): `theta2`, `theta3` identified with a prior at the model, `d-hat` as in `prnn-abc-dob` |
+//! | `prnn-abc-disturbance-rls` | + parameter adaptation | the FMU with the disturbance RLS (`rls_mode = 3`): `d-hat` and `theta2`, `theta3` in one RLS |
 //! | `prnn-abc-robust` | + parameter adaptation | the FMU with the robust estimator (`rls_mode = 2`), no `d-hat` |
 //! | `prnn-abc-paper-rls` | + parameter adaptation | the FMU with the paper's estimator (`rls_mode = 1`, eq. 36-40, ERRATA 14-16), no `d-hat` |
 //!
@@ -74,14 +74,20 @@ pub trait ControlLaw {
     /// Advances from communication point `t` by `h` seconds (after [`ControlLaw::control`] at
     /// `t`).
     fn advance(&mut self, t: f64, h: f64) -> Result<()>;
+    /// Tells the law the force in N that the plant holds over the step that follows the last
+    /// [`ControlLaw::control`] (the command, as applied). Only a law that measures the applied
+    /// force uses it (the FMU with `force_source = input`); the default ignores it.
+    fn applied(&mut self, u: f64) {
+        let _ = u;
+    }
 }
 
 /// The controllers the master can run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum ControllerKind {
-    /// The FMU with the informed estimator.
+    /// The FMU at its default, the informed estimator.
     PrnnAbc,
-    /// The FMU with its default estimator, the disturbance RLS.
+    /// The FMU with the disturbance RLS.
     PrnnAbcDisturbanceRls,
     /// The FMU with the robust estimator.
     PrnnAbcRobust,
@@ -803,13 +809,23 @@ impl ControlLaw for Mpc {
 /// x1d_ddot`, reads `u` and `u_prnn`, and steps the FMU.
 pub struct FmuLaw<'a> {
     instance: Instance<'a>,
-    inputs: [u32; 6],
+    /// `x1, x2, x2_dot, x1d, x1d_dot, x1d_ddot` and, when the law feeds the measured force,
+    /// `u_applied`.
+    inputs: [u32; 7],
+    /// Whether the law feeds `u_applied` (the scenario's `force_source = input`, and the FMU
+    /// has the input).
+    measured_force: bool,
+    /// The force in N held on the plant over the step that ends at the next point (0 N before
+    /// the first step), as [`ControlLaw::applied`] told it.
+    held: f64,
     outputs: [u32; 2],
 }
 
 impl<'a> FmuLaw<'a> {
     /// A new instance of `fmu` with the scenario's controller start values, `rls_mode` (if given)
-    /// and the first measurement as its inputs at initialization.
+    /// and the first measurement as its inputs at initialization. With `force_source = input`
+    /// among the start values and an input `u_applied` in the FMU, every point also sets
+    /// `u_applied` to the force held on the plant over the step that just ended.
     pub fn new(
         fmu: &'a Fmu,
         scenario: &Scenario,
@@ -830,6 +846,10 @@ impl<'a> FmuLaw<'a> {
             instance.set_start_value("rls_mode", &mode.to_string())?;
         }
         let vr = |n: &str| fmu.variable(n).map(|v| v.vr);
+        let u_applied = fmu
+            .variable("u_applied")
+            .ok()
+            .filter(|v| v.causality == "input" && scenario.measured_force());
         let mut law = Self {
             inputs: [
                 vr("x1")?,
@@ -838,7 +858,10 @@ impl<'a> FmuLaw<'a> {
                 vr("x1d")?,
                 vr("x1d_dot")?,
                 vr("x1d_ddot")?,
+                u_applied.map_or(0, |v| v.vr),
             ],
+            measured_force: u_applied.is_some(),
+            held: 0.0,
             outputs: [vr("u")?, vr("u_prnn")?],
             instance,
         };
@@ -850,9 +873,10 @@ impl<'a> FmuLaw<'a> {
     fn set_inputs(&mut self, m: &Measurement) -> Result<()> {
         let r = &m.reference;
         let values = [
-            m.state.x1, m.state.x2, m.x2_dot, r.x1d, r.x1d_dot, r.x1d_ddot,
+            m.state.x1, m.state.x2, m.x2_dot, r.x1d, r.x1d_dot, r.x1d_ddot, self.held,
         ];
-        self.instance.set_real(&self.inputs, &values)
+        let n = if self.measured_force { 7 } else { 6 };
+        self.instance.set_real(&self.inputs[..n], &values[..n])
     }
 }
 
@@ -868,6 +892,9 @@ impl ControlLaw for FmuLaw<'_> {
     }
     fn advance(&mut self, t: f64, h: f64) -> Result<()> {
         self.instance.do_step(t, h)
+    }
+    fn applied(&mut self, u: f64) {
+        self.held = u;
     }
 }
 

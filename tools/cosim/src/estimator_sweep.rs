@@ -1,6 +1,6 @@
 //! The estimator's robustness sweep: seeded draws of model error, disturbance and noise
 //! ([`prnn_abc::identification::SweepDraw`]), each run with the disturbance RLS
-//! (`rls_mode = 3`, the FMU's default) and with the informed estimator (`rls_mode = 5`), in
+//! (`rls_mode = 3`) and with the informed estimator (`rls_mode = 5`, the FMU's default), in
 //! process on the analytic or the rapier plant. The figure it reports is the share of runs
 //! whose final estimates of `1/l` and `1/(l (m_c + m))` are closer to the truth than the
 //! prior (the controller's model), with its Wilson interval, overall and per disturbance kind
@@ -19,7 +19,8 @@ use rayon::prelude::*;
 use serde::Serialize;
 use std::path::Path;
 
-/// The estimators compared, the FMU's default and the informed one, with their names in files.
+/// The estimators compared, the disturbance RLS and the informed one (the FMU's default), with
+/// their names in files.
 pub const MODES: [(RlsMode, &str); 2] = [
     (RlsMode::Disturbance, "disturbance"),
     (RlsMode::Informed, "informed"),

@@ -5,6 +5,12 @@
 //! the plant, its command is held on the plant over `[t, t + h]`, then both advance. With a
 //! scenario's [`MeasurementSpec`] the controller sees the plant's state through a sensor (noise,
 //! a delay of whole steps); the figures are always those of the true state.
+//!
+//! Every law is told the force held on the plant over each step ([`ControlLaw::applied`]): a
+//! PRNN-ABC variant whose scenario sets `force_source = input` passes it to the FMU's input
+//! `u_applied` at the next point (exact, never through the sensor; see
+//! [`crate::controllers::FmuLaw`]). That force is the FMU's own `u` of the previous point, so the
+//! run is bit-identical to the one with `force_source = command`.
 
 use crate::controllers::ControlLaw;
 use crate::controllers::{make_law, Command, ControllerKind, Measurement};
@@ -328,6 +334,7 @@ impl<'a> Trial<'a> {
         let plant = self.plant.get_mut();
         plant.set_force(command.u);
         plant.set_disturbance(disturbance);
+        self.law.applied(command.u);
         Ok(true)
     }
 

@@ -6,6 +6,12 @@
 //! conversion to seconds is the only rounding) the master reads the plant, sets the controller's
 //! inputs, reads its outputs, holds `u` on the plant, and steps both. An error from the slave
 //! stops the run and is returned with the slave's message.
+//!
+//! With [`ControllerPorts::u_applied`] the controller's inputs at each point also carry the
+//! force the master held on the plant over the step that just ended (0 N at the first point):
+//! what the controller's `u_applied` takes with `force_source = input`. In this loop that force
+//! is the controller's own `u` of the previous point, so the run is bit-identical to one with
+//! `force_source = command`. Without it (the default) the master never sets `u_applied`.
 
 use anyhow::{Context, Result};
 use prnn_abc::backstepping::Reference;
@@ -36,11 +42,16 @@ impl Slave for crate::fmi_import::Instance<'_> {
 }
 
 /// The controller's ports by value reference: the inputs in the order
-/// `x1, x2, x2_dot, x1d, x1d_dot, x1d_ddot`, the force output `u`, and every output recorded.
+/// `x1, x2, x2_dot, x1d, x1d_dot, x1d_ddot`, the measured force `u_applied` if the master feeds
+/// it, the force output `u`, and every output recorded.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ControllerPorts {
     /// Value references of `x1, x2, x2_dot, x1d, x1d_dot, x1d_ddot`.
     pub inputs: [u32; 6],
+    /// Value reference of the input `u_applied` (N) when the master sets it at every point to
+    /// the force the plant applied over the step that just ended; `None` (what
+    /// [`ControllerPorts::resolve`] gives): never set.
+    pub u_applied: Option<u32>,
     /// Index of `u` within `outputs`.
     pub u_index: usize,
     /// Names and value references of the outputs read at every point.
@@ -69,9 +80,19 @@ impl ControllerPorts {
             .context("the controller needs an output u")?;
         Ok(Self {
             inputs,
+            u_applied: None,
             u_index,
             outputs,
         })
+    }
+
+    /// These ports with the measured force fed to the input of value reference `vr`
+    /// (`u_applied`, see [`ControllerPorts::u_applied`]).
+    pub fn with_u_applied(self, vr: u32) -> Self {
+        Self {
+            u_applied: Some(vr),
+            ..self
+        }
     }
 }
 
@@ -113,12 +134,25 @@ impl Experiment<'_> {
     }
 }
 
-/// Sets the controller's inputs from the plant and the reference at `t`.
+/// Sets the controller's inputs from the plant and the reference at `t` (the first point: with
+/// [`ControllerPorts::u_applied`], `u_applied = 0` N, as no step has ended yet).
 pub fn set_controller_inputs(
     slave: &mut dyn Slave,
     ports: &ControllerPorts,
     plant: &dyn Plant,
     reference: &Reference,
+) -> Result<()> {
+    set_inputs(slave, ports, plant, reference, 0.0)
+}
+
+/// Sets the controller's inputs from the plant and the reference, and `u_applied` (N) to
+/// `applied` if the ports have it, in one batch.
+fn set_inputs(
+    slave: &mut dyn Slave,
+    ports: &ControllerPorts,
+    plant: &dyn Plant,
+    reference: &Reference,
+    applied: f64,
 ) -> Result<()> {
     let values = [
         plant.x1(),
@@ -127,12 +161,20 @@ pub fn set_controller_inputs(
         reference.x1d,
         reference.x1d_dot,
         reference.x1d_ddot,
+        applied,
     ];
-    slave.set_real(&ports.inputs, &values)
+    match ports.u_applied {
+        None => slave.set_real(&ports.inputs, &values[..6]),
+        Some(vr) => {
+            let i = &ports.inputs;
+            slave.set_real(&[i[0], i[1], i[2], i[3], i[4], i[5], vr], &values)
+        }
+    }
 }
 
 /// Runs the closed loop of an initialized controller `slave` with `plant`. `observe` sees every
-/// communication point, the last one included.
+/// communication point, the last one included. With [`ControllerPorts::u_applied`] each point
+/// also sets the force held on the plant over the step that just ended (0 N at the first).
 pub fn run_closed_loop(
     slave: &mut dyn Slave,
     ports: &ControllerPorts,
@@ -142,10 +184,12 @@ pub fn run_closed_loop(
 ) -> Result<()> {
     let out_vrs: Vec<u32> = ports.outputs.iter().map(|(_, vr)| *vr).collect();
     let mut outputs = vec![0.0; out_vrs.len()];
+    // The force in N held on the plant over the last step (none before the first).
+    let mut applied = 0.0;
     for k in 0..=experiment.steps {
         let t = experiment.time(k);
         let reference = (experiment.reference)(t);
-        set_controller_inputs(slave, ports, plant, &reference)
+        set_inputs(slave, ports, plant, &reference, applied)
             .with_context(|| format!("at t = {t} s"))?;
         slave
             .get_real(&out_vrs, &mut outputs)
@@ -162,7 +206,8 @@ pub fn run_closed_loop(
         if k == experiment.steps {
             break;
         }
-        plant.set_force(outputs[ports.u_index]);
+        applied = outputs[ports.u_index];
+        plant.set_force(applied);
         plant.set_disturbance(disturbance);
         plant.step(experiment.step_size);
         slave

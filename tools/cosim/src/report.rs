@@ -1294,8 +1294,8 @@ fn write_markdown(
             ControllerKind::ExactQpDob => "`exact-qp` with A + d-hat",
             ControllerKind::LqrDob => "`lqr` with the disturbance feedforward -d-hat / b",
             ControllerKind::MpcDob => "offset-free `mpc`: the prediction carries d-hat (the feedforward -d-hat / b)",
-            ControllerKind::PrnnAbc => "the FMU with the informed estimator (`rls_mode = 5`): theta2, theta3 from a Kalman filter with a prior at the model, a drifting disturbance and a jump test; d-hat as in `prnn-abc-dob` at those parameters (beyond the paper)",
-            ControllerKind::PrnnAbcDisturbanceRls => "the FMU's default, the disturbance RLS (`rls_mode = 3`): d-hat and theta2, theta3 in one RLS (beyond the paper)",
+            ControllerKind::PrnnAbc => "the FMU at its default, the informed estimator (`rls_mode = 5`): theta2, theta3 from a Kalman filter with a prior at the model, a drifting disturbance and a jump test; d-hat as in `prnn-abc-dob` at those parameters (beyond the paper)",
+            ControllerKind::PrnnAbcDisturbanceRls => "the FMU with the disturbance RLS (`rls_mode = 3`): d-hat and theta2, theta3 in one RLS (beyond the paper)",
             ControllerKind::PrnnAbcRobust => "the FMU, robust RLS (`rls_mode = 2`: theta1 fixed, box projection, bounded covariance), no d-hat",
             ControllerKind::PrnnAbcPaperRls => "the FMU, the paper's RLS (`rls_mode = 1`, eq. 36-40 as corrected by ERRATA 14-16), no d-hat",
         };
@@ -1387,7 +1387,7 @@ fn write_markdown(
         if let Some((same, _)) = shown.iter().find(|(_, l)| *l == lines) {
             let _ = writeln!(
                 w,
-                "Every row equals `{same}`'s: the two scenarios differ only in `rls_mode`, which every controller here sets itself.\n"
+                "Every row equals `{same}`'s: the two scenarios differ only in settings that leave these runs as they are (`rls_mode`, which every controller here sets itself; `force_source = input`, whose measured force is the command in this loop).\n"
             );
             continue;
         }
@@ -1716,7 +1716,7 @@ fn claims(w: &mut String, d: &Data, cites: &mut Cites) {
         );
         let _ = writeln!(
             w,
-            "**Adaptation.** Over the robustness sample the share balanced within 5 s is {a} % with the informed estimator (beyond the paper), {a3} % with the disturbance RLS (the FMU's default), {b} % with the robust RLS and {c} % with the paper's RLS, which is structurally near-degenerate and drifts to non-physical estimates under a disturbance (ERRATA B.7, 14-16). Whether the estimates themselves come closer to the truth is measured by `prnn-cosim estimator-sweep` (the README's estimator section), not here.\n"
+            "**Adaptation.** Over the robustness sample the share balanced within 5 s is {a} % with the informed estimator (the FMU's default; beyond the paper), {a3} % with the disturbance RLS, {b} % with the robust RLS and {c} % with the paper's RLS, which is structurally near-degenerate and drifts to non-physical estimates under a disturbance (ERRATA B.7, 14-16). Whether the estimates themselves come closer to the truth is measured by `prnn-cosim estimator-sweep` (the README's estimator section), not here.\n"
         );
     }
 }

@@ -1,9 +1,14 @@
 //! One scenario run: a fresh controller instance from an FMU, a plant, the closed loop, the
 //! recorded columns and the metrics.
+//!
+//! When the controller's start values (the scenario's, then the overrides) set
+//! `force_source = input` and the FMU has an input `u_applied`, the master sets `u_applied` at
+//! every communication point to the force it held on the plant over the step that just ended
+//! ([`crate::master::ControllerPorts::u_applied`]); otherwise it never sets it.
 
 use crate::fmi_import::Fmu;
 use crate::master::{run_closed_loop, set_controller_inputs, ControllerPorts, Experiment};
-use crate::scenario::{PlantKind, Scenario};
+use crate::scenario::{is_force_source_input_text, PlantKind, Scenario};
 use anyhow::{Context, Result};
 use plant_rapier::RapierCartPole;
 use prnn_abc::model::CartPoleState;
@@ -249,6 +254,22 @@ impl Plant for FmuPlant<'_> {
     }
 }
 
+/// The value reference of the controller FMU's input `u_applied` if the run feeds it the
+/// measured force: `fmu` has that input and the last start value of `force_source` (the
+/// scenario's, then `overrides`) is `input`.
+pub fn measured_force_input(
+    fmu: &Fmu,
+    scenario: &Scenario,
+    overrides: &[(String, String)],
+) -> Option<u32> {
+    let input = match overrides.iter().rev().find(|(k, _)| k == "force_source") {
+        Some((_, value)) => is_force_source_input_text(value),
+        None => scenario.measured_force(),
+    };
+    let var = fmu.variable("u_applied").ok()?;
+    (input && var.causality == "input").then_some(var.vr)
+}
+
 fn run_with_plant(
     fmu: &Fmu,
     scenario: &Scenario,
@@ -274,7 +295,10 @@ fn run_with_plant(
         .with_causality("output")
         .map(|v| v.name.clone())
         .collect();
-    let ports = ControllerPorts::resolve(|n| Ok(fmu.variable(n)?.vr), &outputs)?;
+    let mut ports = ControllerPorts::resolve(|n| Ok(fmu.variable(n)?.vr), &outputs)?;
+    if let Some(vr) = measured_force_input(fmu, scenario, overrides) {
+        ports = ports.with_u_applied(vr);
+    }
     set_controller_inputs(&mut instance, &ports, plant, &scenario.reference.at(0.0))?;
     instance.exit_initialization()?;
     let mut bounds = [0.0; 2];

@@ -570,6 +570,34 @@ impl Scenario {
     pub fn steps(&self) -> u64 {
         (self.stop_time / self.step_size).round() as u64
     }
+
+    /// Whether the controller's start values set `force_source` to `input` (the item's name or
+    /// its value 1): the controller's estimator then takes the measured force `u_applied`, which
+    /// the master sets at every communication point to the force the plant applied over the
+    /// step that just ended.
+    pub fn measured_force(&self) -> bool {
+        self.controller
+            .get("force_source")
+            .is_some_and(StartValue::is_force_source_input)
+    }
+}
+
+impl StartValue {
+    /// Whether this value of `force_source` is the item `input` (by name or as 1).
+    pub fn is_force_source_input(&self) -> bool {
+        match self {
+            Self::Integer(v) => *v == 1,
+            Self::Item(name) => name == "input",
+            Self::Real(_) | Self::Boolean(_) => false,
+        }
+    }
+}
+
+/// Whether the start value text `value` of `force_source` (e.g. from `--start`) is the item
+/// `input` (by name or as 1).
+pub fn is_force_source_input_text(value: &str) -> bool {
+    let value = value.trim();
+    value == "input" || value.parse::<i64>() == Ok(1)
 }
 
 /// Checks that `duration` (s) is a whole number of communication steps `step` (s), to 1e-9

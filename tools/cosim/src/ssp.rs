@@ -12,11 +12,25 @@
 //! Open Simulation Platform annotation (`osp:FixedStepMaster stepSize`) that libcosim reads, as
 //! SSP 1.0 itself has no step size.
 //!
+//! The variant `target/ssp/ClosedLoop-<Plant>-MeasuredForce.ssp` ([`Variant::MeasuredForce`])
+//! is the same system plus the connection plant `u_applied` (the force held over the last step,
+//! a state without dependencies: no algebraic loop) to the controller's input `u_applied`, and
+//! the controller binding `force_source` = 1 (the item `input`, as an `ssv:Integer`): the
+//! estimator regresses on the force the plant measured instead of the controller's own last
+//! command.
+//!
 //! The master's SSP run ([`run`]) is a fixed-step Jacobi scheme: at each communication point
 //! `t = t0 + k h` it reads every connected output of every component, then sets every connected
 //! input, then steps every component from `t` by `h`. A controller output with direct
 //! feedthrough (`u` depends on `x1`, `x2` at the same instant) therefore sees the inputs set at
 //! `t - h`: one step of delay on the plant-to-controller-to-plant path, as in libcosim.
+//!
+//! Because of that delay the force the plant applies over `[t, t + h]` (the `u` read at `t`,
+//! computed from the inputs of `t - h`) is not the command the controller remembers for its
+//! estimator (its `u` at the inputs of `t`): in this scheme the two variants differ slightly,
+//! and the measured-force one regresses on the force that actually acted. In the master's
+//! scenario loop ([`crate::master`]), which reads `u` after setting the inputs, they are equal
+//! and the two settings give the same bits.
 
 use crate::fmi_import::{BaseType, Fmu};
 use anyhow::{anyhow, bail, ensure, Context, Result};
@@ -154,14 +168,31 @@ struct ParametersOut {
 struct ParameterOut {
     #[serde(rename = "@name")]
     name: String,
-    #[serde(rename = "ssv:Real")]
-    real: RealValueOut,
+    #[serde(rename = "ssv:Real", skip_serializing_if = "Option::is_none")]
+    real: Option<RealValueOut>,
+    #[serde(rename = "ssv:Integer", skip_serializing_if = "Option::is_none")]
+    integer: Option<IntegerValueOut>,
 }
 
 #[derive(Serialize)]
 struct RealValueOut {
     #[serde(rename = "@value")]
     value: f64,
+}
+
+#[derive(Serialize)]
+struct IntegerValueOut {
+    #[serde(rename = "@value")]
+    value: i64,
+}
+
+/// A parameter binding's value.
+#[derive(Debug, Clone, Copy)]
+enum Value {
+    /// `ssv:Real`.
+    Real(f64),
+    /// `ssv:Integer` (also an FMI Enumeration's item value).
+    Integer(i64),
 }
 
 #[derive(Serialize)]
@@ -227,20 +258,56 @@ pub const CONNECTIONS: [(&str, &str, &str, &str); 4] = [
     ("controller", "u", "plant", "u"),
 ];
 
+/// The connection the measured-force variant adds to [`CONNECTIONS`].
+pub const MEASURED_FORCE_CONNECTION: (&str, &str, &str, &str) =
+    ("plant", "u_applied", "controller", "u_applied");
+
+/// Which closed loop [`system_structure_of`] and [`write_ssp`] write.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Variant {
+    /// The controller's estimator takes its own last command (`force_source` at its default):
+    /// `ClosedLoop-<Plant>.ssp`.
+    Command,
+    /// Also [`MEASURED_FORCE_CONNECTION`] and the controller's `force_source` = 1 (input): the
+    /// estimator takes the plant's measured force. `ClosedLoop-<Plant>-MeasuredForce.ssp`.
+    MeasuredForce,
+}
+
+impl Variant {
+    /// Both variants, in the order they are written.
+    pub const ALL: [Variant; 2] = [Variant::Command, Variant::MeasuredForce];
+
+    /// The system's name for the plant FMU `plant_model`, also the SSP file's stem:
+    /// `ClosedLoop-<Plant>` or `ClosedLoop-<Plant>-MeasuredForce`.
+    pub fn name(self, plant_model: &str) -> String {
+        match self {
+            Self::Command => format!("ClosedLoop-{plant_model}"),
+            Self::MeasuredForce => format!("ClosedLoop-{plant_model}-MeasuredForce"),
+        }
+    }
+}
+
 /// The name of the parameter set of both components' bindings: importers that apply a named set
 /// (ecos: `init(parameter_set="regulation")`) get the whole regulation case with one name, and
 /// those that apply every binding (the master, fmpy's reader, libcosim) are unaffected.
 pub const PARAMETER_SET: &str = "regulation";
 
 /// The `SystemStructure.ssd` of the closed loop of the plant FMU `plant_model` (its model
-/// identifier, e.g. `CartPole`) with PrnnAbc.
+/// identifier, e.g. `CartPole`) with PrnnAbc ([`Variant::Command`]).
 pub fn system_structure(plant_model: &str) -> String {
+    system_structure_of(plant_model, Variant::Command)
+}
+
+/// The `SystemStructure.ssd` of the closed loop `variant` of the plant FMU `plant_model` (its
+/// model identifier, e.g. `CartPole`) with PrnnAbc.
+pub fn system_structure_of(plant_model: &str, variant: Variant) -> String {
+    let measured = variant == Variant::MeasuredForce;
     let connector = |name: &str, kind| ConnectorOut {
         name: name.into(),
         kind,
         real: Empty {},
     };
-    let bindings = |set: &str, parameters: &[(&str, f64)]| BindingsOut {
+    let bindings = |set: &str, parameters: &[(&str, Value)]| BindingsOut {
         binding: BindingOut {
             values: ParameterValuesOut {
                 set: ParameterSetOut {
@@ -251,7 +318,14 @@ pub fn system_structure(plant_model: &str) -> String {
                             .iter()
                             .map(|&(name, value)| ParameterOut {
                                 name: name.into(),
-                                real: RealValueOut { value },
+                                real: match value {
+                                    Value::Real(value) => Some(RealValueOut { value }),
+                                    Value::Integer(_) => None,
+                                },
+                                integer: match value {
+                                    Value::Integer(value) => Some(IntegerValueOut { value }),
+                                    Value::Real(_) => None,
+                                },
                             })
                             .collect(),
                     },
@@ -259,20 +333,35 @@ pub fn system_structure(plant_model: &str) -> String {
             },
         },
     };
+    let mut controller_parameters = vec![
+        ("u_min", Value::Real(-U_BOUND)),
+        ("u_max", Value::Real(U_BOUND)),
+    ];
+    if measured {
+        // The item `input` of the enumeration ForceSource, by its value.
+        controller_parameters.push(("force_source", Value::Integer(1)));
+    }
     let ssd = SsdOut {
         ns_ssd: NS_SSD,
         ns_ssc: NS_SSC,
         ns_ssv: NS_SSV,
         ns_osp: NS_OSP,
         version: "1.0",
-        name: format!("ClosedLoop-{plant_model}"),
+        name: variant.name(plant_model),
         generation_tool: format!("prnn-abc {}", env!("CARGO_PKG_VERSION")),
         system: SystemOut {
             name: "ClosedLoop".into(),
-            description: format!(
-                "PRNN-ABC regulating the {plant_model} plant to upright from {X1_0} rad with a \
-                 {U_BOUND} N bound"
-            ),
+            description: match variant {
+                Variant::Command => format!(
+                    "PRNN-ABC regulating the {plant_model} plant to upright from {X1_0} rad with a \
+                     {U_BOUND} N bound"
+                ),
+                Variant::MeasuredForce => format!(
+                    "PRNN-ABC regulating the {plant_model} plant to upright from {X1_0} rad with a \
+                     {U_BOUND} N bound, its estimator taking the force the plant measured \
+                     (plant.u_applied, force_source = input) instead of its own last command"
+                ),
+            },
             elements: ElementsOut {
                 components: vec![
                     ComponentOut {
@@ -280,37 +369,41 @@ pub fn system_structure(plant_model: &str) -> String {
                         kind: "application/x-fmu-sharedlibrary",
                         source: format!("resources/{plant_model}.fmu"),
                         connectors: ConnectorsOut {
-                            connectors: vec![
+                            connectors: [
                                 connector("u", "input"),
                                 connector("x1", "output"),
                                 connector("x2", "output"),
                                 connector("x2_dot", "output"),
-                            ],
+                            ]
+                            .into_iter()
+                            .chain(measured.then(|| connector("u_applied", "output")))
+                            .collect(),
                         },
-                        bindings: bindings(PARAMETER_SET, &[("x1_0", X1_0)]),
+                        bindings: bindings(PARAMETER_SET, &[("x1_0", Value::Real(X1_0))]),
                     },
                     ComponentOut {
                         name: "controller".into(),
                         kind: "application/x-fmu-sharedlibrary",
                         source: "resources/PrnnAbc.fmu".into(),
                         connectors: ConnectorsOut {
-                            connectors: vec![
+                            connectors: [
                                 connector("x1", "input"),
                                 connector("x2", "input"),
                                 connector("x2_dot", "input"),
-                                connector("u", "output"),
-                            ],
+                            ]
+                            .into_iter()
+                            .chain(measured.then(|| connector("u_applied", "input")))
+                            .chain([connector("u", "output")])
+                            .collect(),
                         },
-                        bindings: bindings(
-                            PARAMETER_SET,
-                            &[("u_min", -U_BOUND), ("u_max", U_BOUND)],
-                        ),
+                        bindings: bindings(PARAMETER_SET, &controller_parameters),
                     },
                 ],
             },
             connections: ConnectionsOut {
                 connections: CONNECTIONS
                     .iter()
+                    .chain(measured.then_some(&MEASURED_FORCE_CONNECTION))
                     .map(|&(a, b, c, d)| ConnectionOut {
                         start_element: a.into(),
                         start_connector: b.into(),
@@ -345,11 +438,13 @@ pub fn system_structure(plant_model: &str) -> String {
     xml
 }
 
-/// Writes the SSP archive `out` of the closed loop of the FMI 2.0 plant FMU `plant_fmu` (model
-/// identifier `plant_model`) with the FMI 2.0 controller FMU `controller_fmu`.
+/// Writes the SSP archive `out` of the closed loop `variant` of the FMI 2.0 plant FMU
+/// `plant_fmu` (model identifier `plant_model`) with the FMI 2.0 controller FMU
+/// `controller_fmu`.
 pub fn write_ssp(
     out: &Path,
     plant_model: &str,
+    variant: Variant,
     plant_fmu: &Path,
     controller_fmu: &Path,
 ) -> Result<()> {
@@ -357,7 +452,7 @@ pub fn write_ssp(
     let files = vec![
         (
             "SystemStructure.ssd".to_string(),
-            system_structure(plant_model).into_bytes(),
+            system_structure_of(plant_model, variant).into_bytes(),
         ),
         (format!("resources/{plant_model}.fmu"), read(plant_fmu)?),
         ("resources/PrnnAbc.fmu".to_string(), read(controller_fmu)?),
@@ -926,6 +1021,38 @@ mod tests {
         );
         assert_eq!(s.stop_time, Some(10.0));
         assert_eq!(s.step_size, Some(1e-3));
+    }
+
+    #[test]
+    fn the_measured_force_variant_adds_one_connection_and_one_binding() {
+        for plant in ["CartPole", "CartPoleRapier"] {
+            let command = parse_system_structure(&system_structure(plant)).unwrap();
+            let xml = system_structure_of(plant, Variant::MeasuredForce);
+            assert!(xml.contains(&format!("name=\"ClosedLoop-{plant}-MeasuredForce\"")));
+            assert!(xml.contains("<ssv:Integer value=\"1\"/>"), "{xml}");
+            let measured = parse_system_structure(&xml).unwrap();
+            assert_eq!(measured.components[0], command.components[0]);
+            let mut parameters = command.components[1].parameters.clone();
+            parameters.push(("force_source".into(), "1".into()));
+            assert_eq!(measured.components[1].parameters, parameters);
+            assert_eq!(measured.connections[..4], command.connections[..]);
+            assert_eq!(
+                measured.connections[4..],
+                [Connection {
+                    from: 0,
+                    output: "u_applied".into(),
+                    to: 1,
+                    input: "u_applied".into()
+                }]
+            );
+            assert_eq!(
+                (measured.start_time, measured.stop_time, measured.step_size),
+                (command.start_time, command.stop_time, command.step_size)
+            );
+            // Exactly the connectors of the new connection are new.
+            let connectors = |xml: &str| xml.matches("<ssd:Connector ").count();
+            assert_eq!(connectors(&xml), connectors(&system_structure(plant)) + 2);
+        }
     }
 
     #[test]

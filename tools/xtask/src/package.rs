@@ -449,21 +449,26 @@ fn build_host_libraries(version: FmiVersion) -> Result<PathBuf> {
     Ok(target_dir().join(FMU_PROFILE))
 }
 
-/// Writes `target/ssp/ClosedLoop-CartPole.ssp` and `target/ssp/ClosedLoop-CartPoleRapier.ssp`
-/// from the packaged FMI 2.0 FMUs of `target/fmu/` (which must exist); returns their paths.
+/// Writes `target/ssp/ClosedLoop-CartPole.ssp`, `target/ssp/ClosedLoop-CartPoleRapier.ssp` and
+/// their measured-force variants `ClosedLoop-CartPole-MeasuredForce.ssp`,
+/// `ClosedLoop-CartPoleRapier-MeasuredForce.ssp` ([`prnn_cosim::ssp::Variant`]) from the
+/// packaged FMI 2.0 FMUs of `target/fmu/` (which must exist); returns their paths.
 pub fn write_shipped_ssp() -> Result<Vec<PathBuf>> {
     let fmu_dir = out_dir(FmiVersion::V2);
     let out_dir = target_dir().join("ssp");
     let mut written = Vec::new();
-    for plant in ["CartPole", "CartPoleRapier"] {
-        let out = out_dir.join(format!("ClosedLoop-{plant}.ssp"));
-        prnn_cosim::ssp::write_ssp(
-            &out,
-            plant,
-            &fmu_dir.join(format!("{plant}.fmu")),
-            &fmu_dir.join("PrnnAbc.fmu"),
-        )?;
-        written.push(out);
+    for variant in prnn_cosim::ssp::Variant::ALL {
+        for plant in ["CartPole", "CartPoleRapier"] {
+            let out = out_dir.join(format!("{}.ssp", variant.name(plant)));
+            prnn_cosim::ssp::write_ssp(
+                &out,
+                plant,
+                variant,
+                &fmu_dir.join(format!("{plant}.fmu")),
+                &fmu_dir.join("PrnnAbc.fmu"),
+            )?;
+            written.push(out);
+        }
     }
     Ok(written)
 }

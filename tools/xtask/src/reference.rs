@@ -3,7 +3,7 @@
 //! (the inputs of the default experiment) and `<Model>_out.csv` (its result).
 //!
 //! The inputs are recorded from a closed loop so that they move: the controller PrnnAbc at its
-//! default parameters (10 N bound, disturbance RLS) regulates the analytic cart-pole from
+//! default parameters (10 N bound, the informed estimator) regulates the analytic cart-pole from
 //! x1 = 0.2 rad for the default experiment (1 s at 1 ms). The controller's input file holds the
 //! plant's `x1` (rad), `x2` (rad/s) and `x2_dot` (rad/s^2) of that loop; the plants' input file
 //! holds its force `u` (N). Each result is the FMU's own default experiment (default start

@@ -100,7 +100,7 @@ pub fn soak(periods: u64) -> Result<SoakReport> {
             fmi2EnterInitializationMode::<M>(c),
             "fmi2EnterInitializationMode",
         )?;
-        // A model 1.3 times too heavy and long, adapted by the default estimator (the disturbance RLS).
+        // A model 1.3 times too heavy and long, adapted by the default estimator (informed).
         let model = [var("m_c"), var("m"), var("l")];
         ok(
             fmi2SetReal::<M>(c, model.as_ptr(), 3, [1.3, 0.13, 0.65].as_ptr()),

@@ -1,8 +1,14 @@
 //! The shipped scenarios through the packaged PrnnAbc.fmu with both plants, against the
-//! project's requirements; scenario-file errors name the key.
+//! project's requirements; scenario-file errors name the key; the measured force
+//! (`force_source = input`) gives the command's results to the bit in the master's loops.
 
+use prnn_cosim::controllers::ControllerKind;
+use prnn_cosim::evaluate::{evaluate, Sample};
 use prnn_cosim::fmi_import::Fmu;
-use prnn_cosim::run::run_scenario;
+use prnn_cosim::master::{self, ControllerPorts, Experiment, Slave};
+use prnn_cosim::run::{
+    make_plant, measured_force_input, run_scenario, run_scenario_with_plant_fmu, RunResult,
+};
 use prnn_cosim::scenario::{PlantKind, Scenario};
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
@@ -156,4 +162,200 @@ fn the_readme_scenario_example_parses() {
     let end = start + readme[start..].find("```").unwrap();
     let scenario = Scenario::parse(&readme[start..end]).unwrap();
     assert_eq!(scenario.steps(), 5000);
+}
+
+/// The bits of every row of a run.
+fn bits(r: &RunResult) -> Vec<u64> {
+    r.rows.iter().flatten().map(|v| v.to_bits()).collect()
+}
+
+/// The bits of every recorded sample of an evaluation.
+fn sample_bits(s: &Sample) -> [u64; 10] {
+    [
+        s.t,
+        s.reference.x1d,
+        s.state.x1,
+        s.state.x2,
+        s.state.xc,
+        s.state.vc,
+        s.disturbance,
+        s.command.u,
+        s.command.u_raw,
+        s.reference.x1d_dot,
+    ]
+    .map(f64::to_bits)
+}
+
+fn adaptation_pair() -> (Scenario, Scenario) {
+    let dir = root().join("scenarios");
+    let command = std::fs::read_to_string(dir.join("adaptation.toml")).unwrap();
+    let measured = std::fs::read_to_string(dir.join("measured-force-adaptation.toml")).unwrap();
+    // The measured-force scenario is adaptation with force_source = input (and its own
+    // description), nothing else.
+    let keep = |text: &str| -> Vec<String> {
+        text.lines()
+            .filter(|l| !l.starts_with("description = ") && !l.starts_with("force_source = "))
+            .map(str::to_owned)
+            .collect()
+    };
+    assert_eq!(keep(&measured), keep(&command));
+    assert!(measured.contains("\nforce_source = \"input\""));
+    (
+        Scenario::parse(&command).unwrap(),
+        Scenario::parse(&measured).unwrap(),
+    )
+}
+
+#[test]
+fn the_measured_force_scenario_gives_adaptations_results_to_the_bit() {
+    let fmu = Fmu::load(fmu_path()).unwrap();
+    let (command, measured) = adaptation_pair();
+    assert!(measured.measured_force() && !command.measured_force());
+    let u_applied = fmu.variable("u_applied").unwrap().vr;
+    assert_eq!(measured_force_input(&fmu, &measured, &[]), Some(u_applied));
+    assert_eq!(measured_force_input(&fmu, &command, &[]), None);
+    // A --start override has the last word.
+    let to = |v: &str| [("force_source".to_string(), v.to_string())];
+    assert_eq!(
+        measured_force_input(&fmu, &command, &to("1")),
+        Some(u_applied)
+    );
+    assert_eq!(measured_force_input(&fmu, &measured, &to("command")), None);
+
+    // `run` and `demo`: the built-in plants, and the packaged CartPole FMU as the plant.
+    let plant_fmu = Fmu::load(&fmu_path().with_file_name("CartPole.fmu")).unwrap();
+    for plant in PlantKind::ALL {
+        let a = run_scenario(&fmu, &command, "command", plant, &[], false).unwrap();
+        let b = run_scenario(&fmu, &measured, "measured", plant, &[], false).unwrap();
+        assert_eq!(a.columns, b.columns);
+        assert_eq!(a.rows.len(), 20_001);
+        assert!(bits(&a) == bits(&b), "{plant:?}: the runs differ");
+        assert_eq!(format!("{:?}", a.metrics), format!("{:?}", b.metrics));
+        let runs = [("command", &command), ("measured", &measured)].map(|(name, sc)| {
+            run_scenario_with_plant_fmu(&fmu, &plant_fmu, sc, name, plant, &[], false).unwrap()
+        });
+        assert!(
+            bits(&runs[0]) == bits(&runs[1]),
+            "with the plant FMU: the runs differ"
+        );
+    }
+    // `sweep` and `report`: every PRNN-ABC variant through the master's evaluation.
+    for kind in ControllerKind::ALL {
+        if kind.rls_mode().is_none() {
+            continue;
+        }
+        let plants: &[PlantKind] = if kind == ControllerKind::PrnnAbc {
+            &PlantKind::ALL
+        } else {
+            &[PlantKind::Analytic]
+        };
+        for &plant in plants {
+            let record = |sc: &Scenario| {
+                let mut samples = Vec::new();
+                let o = evaluate(kind, Some(&fmu), sc, plant, false, &mut |s| {
+                    samples.push(sample_bits(s))
+                })
+                .unwrap();
+                (format!("{o:?}"), samples)
+            };
+            let (a, b) = (record(&command), record(&measured));
+            assert_eq!(a.0, b.0, "{kind} {plant:?}");
+            assert!(a.1 == b.1, "{kind} {plant:?}: the evaluations differ");
+        }
+    }
+}
+
+/// The FMU as a slave of the master's loop, with the measured force it is given replaced by
+/// `edit` of it.
+struct EditedForce<'a> {
+    inner: prnn_cosim::fmi_import::Instance<'a>,
+    u_applied: u32,
+    edit: fn(f64) -> f64,
+}
+
+impl Slave for EditedForce<'_> {
+    fn set_real(&mut self, vrs: &[u32], values: &[f64]) -> anyhow::Result<()> {
+        let edited: Vec<f64> = vrs
+            .iter()
+            .zip(values)
+            .map(|(&vr, &v)| {
+                if vr == self.u_applied {
+                    (self.edit)(v)
+                } else {
+                    v
+                }
+            })
+            .collect();
+        self.inner.set_real(vrs, &edited)
+    }
+    fn get_real(&mut self, vrs: &[u32], values: &mut [f64]) -> anyhow::Result<()> {
+        self.inner.get_real(vrs, values)
+    }
+    fn do_step(&mut self, t: f64, h: f64) -> anyhow::Result<()> {
+        self.inner.do_step(t, h)
+    }
+}
+
+/// The final `theta2_hat` of the measured-force scenario on the analytic plant through the
+/// master's loop, with the measured force the master sets replaced by `edit` of it.
+fn final_theta2_with(fmu: &Fmu, scenario: &Scenario, edit: fn(f64) -> f64) -> f64 {
+    let mut instance = fmu.instantiate("edited", false).unwrap();
+    instance
+        .enter_initialization(0.0, Some(scenario.stop_time))
+        .unwrap();
+    for (key, value) in &scenario.controller {
+        instance.set_start_value(key, &value.to_string()).unwrap();
+    }
+    let outputs = ["u".to_string(), "theta2_hat".to_string()];
+    let u_applied = measured_force_input(fmu, scenario, &[]).expect("the measured force is fed");
+    let ports = ControllerPorts::resolve(|n| Ok(fmu.variable(n)?.vr), &outputs)
+        .unwrap()
+        .with_u_applied(u_applied);
+    let mut plant = make_plant(scenario, PlantKind::Analytic);
+    let reference = |t: f64| scenario.reference.at(t);
+    let disturbance = |t: f64| scenario.disturbance.at(t);
+    master::set_controller_inputs(&mut instance, &ports, plant.as_ref(), &reference(0.0)).unwrap();
+    instance.exit_initialization().unwrap();
+    let mut slave = EditedForce {
+        inner: instance,
+        u_applied,
+        edit,
+    };
+    let experiment = Experiment {
+        start_time: 0.0,
+        step_size: scenario.step_size,
+        steps: scenario.steps(),
+        reference: &reference,
+        disturbance: &disturbance,
+    };
+    let mut last = f64::NAN;
+    master::run_closed_loop(&mut slave, &ports, plant.as_mut(), &experiment, &mut |p| {
+        last = p.outputs[1]
+    })
+    .unwrap();
+    last
+}
+
+#[test]
+fn the_estimator_takes_the_measured_force_the_master_sets() {
+    // The control for the test above: with force_source = input the FMU does regress on the
+    // u_applied the master sets (a wrong one moves the estimates), and a missing measurement
+    // (NaN) falls back to the command.
+    let fmu = Fmu::load(fmu_path()).unwrap();
+    let (command, measured) = adaptation_pair();
+    let r = run_scenario(&fmu, &command, "command", PlantKind::Analytic, &[], false).unwrap();
+    let expected = *r.column("theta2_hat").unwrap().last().unwrap();
+    assert_eq!(
+        final_theta2_with(&fmu, &measured, |u| u).to_bits(),
+        expected.to_bits()
+    );
+    assert_eq!(
+        final_theta2_with(&fmu, &measured, |_| f64::NAN).to_bits(),
+        expected.to_bits()
+    );
+    let wrong = final_theta2_with(&fmu, &measured, |u| 0.5 * u);
+    assert!(
+        (wrong - expected).abs() > 1e-3 * expected.abs(),
+        "{wrong} against {expected}"
+    );
 }
