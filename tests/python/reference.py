@@ -14,6 +14,19 @@ DEFAULTS = dict(
     g=9.8, m_c=1.0, m=0.1, l=0.5,
 )
 
+# The estimator's defaults, as the FMU documents them: rls_mode = informed (5) and
+# force_source = command (0; 1 is input, the measured force u_applied).
+DEFAULT_RLS_MODE = 5
+FORCE_COMMAND, FORCE_INPUT = 0, 1
+DEFAULT_FORCE_SOURCE = FORCE_COMMAND
+# Inputs are clamped to +-INPUT_LIMIT before use (the FMU's documented saturation).
+INPUT_LIMIT = 1e100
+
+
+def theta_of(m_c, m, l):
+    """theta = [m / (m_c + m), 1 / l, 1 / (l (m_c + m))] of a model (eq. 33)."""
+    return np.array([m / (m_c + m), 1.0 / l, 1.0 / (l * (m_c + m))])
+
 
 def model_ab(x1, x2, g, m_c, m, l):
     """A and B of eq. 3 in the paper's own form."""
@@ -165,14 +178,25 @@ class Estimator:
     of d_i by (e^2 - kappa^2 S) / pi_d^2, at most to p0, when e^2 > kappa^2 S; sigma^2 is the larger of
     the given sigma^2 and the mean square of the second difference of y over 6, a running mean
     over the first samples and an exponential one over 0.5 s after; then the mode-4 update of d
-    at the new theta).
+    at the new theta; across the identification update the law's d keeps its offset from d_i:
+    o = d - d_i before it, d = d_i + o after it, and then the mode-4 update of d runs).
+
+    The regressor's force for the step that ended at a sample is the force_source's: the command
+    u given with the previous sample (FORCE_COMMAND, the default), or the measured u_applied given
+    with this sample (FORCE_INPUT), the command again when u_applied is not finite (counted in
+    `substituted`).
 
     The state is z = [theta1, theta2, theta3, d] with covariance M (4x4); mode 5 also has the
     identification filter's w = [theta2, theta3, d_i] with covariance W (3x3)."""
 
-    def __init__(self, mode, theta0, p0=100.0, mu=1.0, q=1.0, g=9.8, box2=(0.1, 20.0),
-                 box3=(0.01, 100.0), sigma=0.03, rho=0.5, q_i=0.01, kappa=4.0):
+    def __init__(self, mode=DEFAULT_RLS_MODE, theta0=None, p0=100.0, mu=1.0, q=1.0, g=9.8,
+                 box2=(0.1, 20.0), box3=(0.01, 100.0), sigma=0.03, rho=0.5, q_i=0.01, kappa=4.0,
+                 force_source=DEFAULT_FORCE_SOURCE):
+        if theta0 is None:
+            theta0 = theta_of(DEFAULTS["m_c"], DEFAULTS["m"], DEFAULTS["l"])
         self.mode, self.mu, self.q, self.g = mode, mu, q, g
+        self.force_source = force_source
+        self.substituted = 0  # updates with FORCE_INPUT whose u_applied was not finite
         self.box2, self.box3 = box2, box3
         self.p0, self.sigma, self.q_i, self.kappa = p0, sigma, q_i, kappa
         self.z = np.array([theta0[0], theta0[1], theta0[2], 0.0])
@@ -189,19 +213,28 @@ class Estimator:
         self.capped = 0  # updates at which the trace bound acted
         self.jumps = 0  # updates at which the jump test raised the variance of d_i
 
-    def sample(self, x1, x2, x2_dot, u, h, measured):
+    def sample(self, x1, x2, x2_dot, u, h, measured, u_applied=math.nan, force_source=None):
         """Feeds the sample at a communication point: the state (x1, x2), the measured
         acceleration x2_dot, the force u applied from this point on and the step h that follows.
         The update uses the step that ended here (ERRATA B.6): the finite difference of x2 with
         the regressor at the midpoint, or the measured x2_dot at the current state, both with the
-        force held over that step."""
+        force held over that step: the command u of the previous sample, or with force_source
+        FORCE_INPUT (this call's, else the estimator's) the measured u_applied of this sample
+        when it is finite."""
+        source = self.force_source if force_source is None else force_source
         if self.prev is not None:
             px1, px2, pu, ph = self.prev
+            force = pu
+            if source == FORCE_INPUT:
+                if math.isfinite(u_applied):
+                    force = min(max(u_applied, -INPUT_LIMIT), INPUT_LIMIT)
+                else:
+                    self.substituted += 1
             if measured:
                 y, rx1, rx2 = x2_dot, x1, x2
             else:
                 y, rx1, rx2 = (x2 - px2) / ph, 0.5 * (x1 + px1), 0.5 * (x2 + px2)
-            self._update(y, rls_regressor(y, rx1, rx2, pu, self.g), rx1, ph)
+            self._update(y, rls_regressor(y, rx1, rx2, force, self.g), rx1, ph)
         self.prev = (x1, x2, u, h)
 
     def _noise_variance(self, y, h):
@@ -242,7 +275,10 @@ class Estimator:
             return
         phi = np.append(pi, 1.0 - 0.75 * self.z[0] * cos(x1) ** 2)
         if self.mode == 5:
+            # The law's d keeps its offset from the identification filter's d_i.
+            offset = self.z[3] - self.d_i
             self._identify(y, pi, phi[3], h)
+            self.z[3] = self.d_i + offset
         M = self.M.copy()
         if self.mode in (3, 4, 5):
             M[3, 3] += self.q * h

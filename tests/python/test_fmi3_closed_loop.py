@@ -63,7 +63,7 @@ def test_tracking_slow_sine_with_four_newtons(make_slave3, vr3):
 
 def start(slave, vr, x1_0=0.3, m_c=1.5):
     slave.enterInitializationMode(startTime=0.0)
-    # The default estimator (disturbance RLS) with a wrong model, so that its state matters.
+    # The default estimator (informed) with a wrong model, so that its state matters.
     slave.setFloat64([vr["x1"], vr["m_c"]], [x1_0, m_c])
     slave.exitInitializationMode()
 

@@ -72,9 +72,10 @@ def test_network_starts_at_zero_and_violates_the_bound_when_the_paper_says_so(ma
 def test_enumeration_start_values_are_the_declared_ones(make_slave3, md3, vr3):
     s = make_slave3().slave
     s.enterInitializationMode(startTime=0.0)
-    names = ["rls_mode", "acceleration_source", "phi_start"]
+    names = ["rls_mode", "acceleration_source", "phi_start", "force_source"]
     starts = {v.name: int(v.start) for v in md3.modelVariables if v.name in names}
-    assert s.getInt64([vr3[n] for n in names]) == [starts[n] for n in names] == [3, 0, 1]
+    # informed (5), finite_difference, warm, command.
+    assert s.getInt64([vr3[n] for n in names]) == [starts[n] for n in names] == [5, 0, 1, 0]
     reals = [v for v in md3.modelVariables if v.type == "Float64" and v.start is not None]
     assert s.getFloat64([v.valueReference for v in reals]) == [float(v.start) for v in reals]
 

@@ -346,7 +346,7 @@ def test_fixed_parameters_cannot_be_set_after_initialization(make_slave3, vr3):
     expect_error(logged, lambda: s.setFloat64([vr3["m_c"]], [2.0]), "m_c", "fixed")
     assert s.getFloat64([vr3["m_c"]]) == [1.0]
     expect_error(logged, lambda: s.setInt64([vr3["rls_mode"]], [0]), "rls_mode", "fixed")
-    assert s.getInt64([vr3["rls_mode"]]) == [3]
+    assert s.getInt64([vr3["rls_mode"]]) == [5]  # the default, informed
 
 
 def test_bounds_that_cross_between_steps_are_rejected_and_moving_both_is_fine(make_slave3, vr3):
@@ -382,8 +382,10 @@ def test_out_of_range_values_are_rejected_when_set(make_slave3, vr3):
     expect_error(logged, lambda: s.setInt64([vr3["phi_start"]], [-1]), "phi_start")
     expect_error(logged, lambda: s.setInt64([vr3["acceleration_source"]], [2 ** 40]),
                  "acceleration_source")
+    expect_error(logged, lambda: s.setInt64([vr3["force_source"]], [2]), "force_source")
     expect_error(logged, lambda: s.setFloat64([vr3["c1"]], [-1.0]), "invalid parameter c1 =")
-    assert s.getInt64([vr3["rls_mode"], vr3["phi_start"]]) == [3, 1]
+    # The defaults: informed, warm, command.
+    assert s.getInt64([vr3["rls_mode"], vr3["phi_start"], vr3["force_source"]]) == [5, 1, 0]
     assert s.getFloat64([vr3["c1"]]) == [5.0]
 
 

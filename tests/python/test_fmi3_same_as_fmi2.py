@@ -105,7 +105,7 @@ def test_fmi2_and_fmi3_give_identical_outputs_at_every_step(make_slave, vr, make
     # The loop exercised what it should: the bound was hit, the estimator moved (when on).
     u = np.array([o[0] for o in two])
     assert np.max(np.abs(u)) >= 4.0
-    if mode != 0:  # None: the default, the disturbance RLS
+    if mode != 0:  # None: the default, the informed estimator
         assert two[-1][OUT.index("theta3_hat")] != two[0][OUT.index("theta3_hat")]
 
 
@@ -114,5 +114,6 @@ def test_the_default_mode_is_the_same_in_both(make_slave, vr, make_slave3, vr3):
     a.setupExperiment(startTime=0.0)
     a.enterInitializationMode()
     b.enterInitializationMode(startTime=0.0)
-    names = ["rls_mode", "acceleration_source", "phi_start"]
-    assert a.getInteger([vr[n] for n in names]) == b.getInt64([vr3[n] for n in names])
+    names = ["rls_mode", "acceleration_source", "phi_start", "force_source"]
+    assert a.getInteger([vr[n] for n in names]) == b.getInt64([vr3[n] for n in names]) \
+        == [5, 0, 1, 0]

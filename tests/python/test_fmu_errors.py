@@ -136,6 +136,7 @@ def test_modes_are_enumerations_with_named_items_set_through_the_integer_setter(
         ("rls_mode", "RlsMode", ["off", "paper", "robust", "disturbance", "disturbance_only", "informed"]),
         ("acceleration_source", "AccelerationSource", ["finite_difference", "measured"]),
         ("phi_start", "PhiStart", ["zero", "warm"]),
+        ("force_source", "ForceSource", ["command", "input"]),
     ]:
         assert by_name[name].type == "Enumeration"
         assert by_name[name].declaredType.name == type_name

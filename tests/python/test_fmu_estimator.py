@@ -82,16 +82,16 @@ def test_estimates_match_the_reference_estimator_at_every_step(make_slave, vr, m
             assert raised > 2500
 
 
-@pytest.mark.parametrize("mode", [None, 4, 5])
+@pytest.mark.parametrize("mode", [None, 3, 4, 5])
 def test_the_disturbance_modes_estimate_a_constant_disturbance(make_slave, vr, mode):
-    """d_hat of the default mode (3) and of modes 4 and 5 follows a constant d with the
-    exact model, in rad/s^2."""
+    """d_hat of the default mode (5, informed) and of modes 3, 4 and 5 set explicitly follows a
+    constant d with the exact model, in rad/s^2."""
     s = make_slave().slave
     s.setupExperiment(startTime=0.0)
     s.enterInitializationMode()
     if mode is None:
         (default,) = s.getInteger([vr["rls_mode"]])
-        assert default == 3
+        assert default == ref.DEFAULT_RLS_MODE == 5
     else:
         s.setInteger([vr["rls_mode"]], [mode])
     s.exitInitializationMode()

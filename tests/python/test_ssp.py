@@ -33,8 +33,12 @@ MASTER = ROOT / "target" / "release" / "prnn-cosim"
 STOP, STEP = 10.0, 1e-3
 N = round(STOP / STEP)
 # Same scheme, same FMUs: rounding only. The rapier plant run in another process differs from the
-# master's by up to 1.2e-11 rad/s (measured, libcosim), the analytic plant not at all.
+# master's by up to 1.5e-11 rad/s in x2 (measured, libcosim), the analytic plant not at all.
 TOL = {"CartPole": 1e-12, "CartPoleRapier": 1e-9}
+# The controller's u: the law and, since rls_mode = informed is the default, the informed
+# estimator turn that 1.5e-11 rad/s into up to 1.25e-9 N (measured, libcosim, near t = 5.6 s
+# where u is about 1e-9 N; the disturbance RLS, the default before, stayed below 1e-9 N).
+TOL_U = {"CartPole": 1e-12, "CartPoleRapier": 1e-8}
 
 
 def ssp_path(plant):
@@ -81,7 +85,8 @@ def test_fmpy_ssp_with_the_two_lines(plant, tmp_path_factory):
     assert len(result) in (N, N + 1)
     for name in ["plant.x1", "plant.x2", "plant.x2_dot", "controller.u"]:
         # fmpy's row k holds the values at t_(k+1).
-        np.testing.assert_allclose(result[name][:N], m[name][1:], rtol=0, atol=TOL[plant],
+        tol = TOL_U if name == "controller.u" else TOL
+        np.testing.assert_allclose(result[name][:N], m[name][1:], rtol=0, atol=tol[plant],
                                    err_msg=name)
     assert np.all(np.abs(result["plant.x1"][result["time"] >= 5.0]) < 0.01)
 
@@ -114,7 +119,8 @@ def test_libcosim(plant, tmp_path_factory):
     m = master_run(plant, tmp_path_factory)
     for i, name in enumerate(["plant.x1", "plant.x2", "controller.u"]):
         # Row k after the k-th step: the master's point t_(k+1).
-        np.testing.assert_allclose(rows[:, i], m[name][1:], rtol=0, atol=TOL[plant], err_msg=name)
+        tol = TOL_U if name == "controller.u" else TOL
+        np.testing.assert_allclose(rows[:, i], m[name][1:], rtol=0, atol=tol[plant], err_msg=name)
     assert np.all(np.abs(rows[N // 2:, 0]) < 0.01)
 
 
