@@ -20,6 +20,7 @@ use prnn_abc::ControllerParams;
 fn main() {
     let modes = [
         RlsMode::Off,
+        RlsMode::Paper,
         RlsMode::Robust,
         RlsMode::Disturbance,
         RlsMode::DisturbanceOnly,
