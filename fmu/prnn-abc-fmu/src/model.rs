@@ -573,11 +573,6 @@ impl PrnnAbcModel {
         self.cache = None;
     }
 
-    /// Holds the measured force `u_applied` in N (as setting the input would).
-    pub fn set_u_applied(&mut self, u_applied: f64) {
-        self.inputs[Input::UApplied.index()] = u_applied;
-    }
-
     /// The outputs for the current inputs, indexed by [`Output`]. Before the end of
     /// initialization they are those of a freshly initialized controller, so the parameters must
     /// be valid.
