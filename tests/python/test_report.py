@@ -17,7 +17,7 @@ import re
 
 import numpy as np
 import pytest
-from scipy.stats import binomtest
+from scipy.stats import binomtest, bootstrap
 
 import reference as ref
 
@@ -112,7 +112,9 @@ def test_every_section_file_and_row_is_there(report):
     for section in ["## Controllers", "## Headline", "## Settling time against effort",
                     "## Every shipped scenario", "## Regions of attraction",
                     "## The cost of the network's lag", "## Robustness over Monte-Carlo samples",
-                    "### nominal", "### noise", "### delay", "## The network rate of `prnn-abc`",
+                    "### nominal", "### noise", "### delay", "### nominal-prnn-abc-speed",
+                    "### delay-lqr-speed", "## Tracking against effort over the gain",
+                    "## Measurement delay from 1 to 50 ms", "## The network rate of `prnn-abc`",
                     "**Asymptotic stability", "**Optimal control effort",
                     "**Constraint satisfaction", "**Fast convergence of the network",
                     "**Adaptation", "## Reproducing"]:
@@ -125,7 +127,9 @@ def test_every_section_file_and_row_is_there(report):
                  "region-of-attraction-lqr-dob-model-error-+50.png",
                  "region-of-attraction-mpc-disturbance-2.png",
                  "robustness/nominal/runs.csv", "robustness/noise/summary.json",
-                 "robustness/delay/runs.csv"]:
+                 "robustness/delay/runs.csv", "robustness/nominal-prnn-abc-speed/runs.csv",
+                 "robustness/noise-lqr-speed/runs.csv", "front.json", "effort-front.png",
+                 "delay.json"]:
         assert (REPORT / name).is_file(), name
     results = json.loads((REPORT / "results.json").read_text())
     scenarios = sorted(p.stem for p in (ROOT / "scenarios").glob("*.toml"))
@@ -172,8 +176,12 @@ def rows(sample):
         return list(csv.DictReader(f))
 
 
+FALL_PENALTY = math.pi / 2  # rad: a fallen run's error in the means over every run
+
+
 def test_paired_counts_and_intervals_from_the_raw_rows():
     summary = json.loads((REPORT / "robustness.json").read_text())
+    assert {s["tuning"]["name"] for s in summary} == {"defaults", "prnn-abc-speed", "lqr-speed"}
     for sample in summary:
         runs = rows(sample["name"])
         by = {}
@@ -181,7 +189,8 @@ def test_paired_counts_and_intervals_from_the_raw_rows():
         controllers = [c["controller"] for c in sample["controllers"]]
         for r in runs:
             draw = int(r["id"]) // len(controllers)
-            err = math.inf if r["fell"] == "true" else float(r["rms_error_after_5s"])
+            err = FALL_PENALTY if r["fell"] == "true" or r["rms_error_after_5s"] in ("NaN", "") \
+                else float(r["rms_error_after_5s"])
             by.setdefault(r["controller"], {})[draw] = (err, r)
         ours = by["prnn-abc"]
         for c in sample["controllers"]:
@@ -191,13 +200,19 @@ def test_paired_counts_and_intervals_from_the_raw_rows():
             ok = sum(1 for e, r in mine.values()
                      if r["fell"] == "false" and float(r["balance_time"]) <= 5.0)
             assert c["balanced"] == ok
-            lo, hi = c["balanced_ci"]
-            ci = binomtest(ok, n).proportion_ci(0.95, method="wilson")
-            assert abs(lo - ci.low) < 1e-9 and abs(hi - ci.high) < 1e-9, c
-            finite = [e for e, _ in mine.values() if math.isfinite(e)]
-            if finite:
-                assert abs(c["mean_rms"] - np.mean(finite)) <= 1e-12 * abs(np.mean(finite))
+            fell = sum(1 for _, r in mine.values() if r["fell"] == "true")
+            assert c["fell"] == fell
+            for k, (lo, hi) in [(ok, c["balanced_ci"]), (fell, c["fell_ci"])]:
+                ci = binomtest(k, n).proportion_ci(0.95, method="wilson")
+                assert abs(lo - ci.low) < 1e-9 and abs(hi - ci.high) < 1e-9, c
+            standing = [float(r["rms_error_after_5s"]) for _, r in mine.values()
+                        if r["fell"] == "false" and math.isfinite(float(r["rms_error_after_5s"]))]
+            if standing:
+                assert abs(c["mean_rms"] - np.mean(standing)) <= 1e-12 * abs(np.mean(standing))
                 assert c["mean_rms_ci"][0] <= c["mean_rms"] <= c["mean_rms_ci"][1]
+            every = [e for e, _ in mine.values()]
+            assert abs(c["mean_rms_all"] - np.mean(every)) <= 1e-12 * np.mean(every), c
+            assert c["mean_rms_all_ci"][0] <= c["mean_rms_all"] <= c["mean_rms_all_ci"][1]
             if c["controller"] == "prnn-abc":
                 assert c["versus_prnn_abc"] is None
                 continue
@@ -208,6 +223,54 @@ def test_paired_counts_and_intervals_from_the_raw_rows():
             if better + worse:
                 p = binomtest(better, better + worse, 0.5).pvalue
                 assert abs(v["p_value"] - p) <= 1e-9 * max(p, 1e-300), (v, p)
+            # The effect size: the median of the paired ratios, and its percentile-bootstrap
+            # interval against SciPy's (another generator: agreement to a share of the width).
+            ratios = np.array([1.0 if e == ours[d][0] else e / ours[d][0]
+                               for d, (e, _) in mine.items()])
+            assert v["median_ratio"] == pytest.approx(np.median(ratios), rel=1e-12), c
+            lo, hi = v["median_ratio_ci"]
+            assert lo <= v["median_ratio"] <= hi
+            if len(ratios) >= 100 and hi > lo:
+                ref_ci = bootstrap((ratios,), np.median, n_resamples=2000, method="percentile",
+                                   random_state=np.random.default_rng(1)).confidence_interval
+                width = hi - lo
+                assert abs(lo - ref_ci.low) <= 0.25 * width, (c["controller"], lo, ref_ci)
+                assert abs(hi - ref_ci.high) <= 0.25 * width, (c["controller"], hi, ref_ci)
+
+
+def test_matched_samples_run_at_the_matched_gains():
+    """Each matched sample's runs use the gain its tuning found, and at least one controller's
+    gain differs from the default (a matched sample at the default gains fails here)."""
+    tuning = json.loads((REPORT / "tuning.json").read_text())
+    summary = json.loads((REPORT / "robustness.json").read_text())
+    found = {"prnn-abc-speed": {p["controller"]: p for p in tuning["matched"]},
+             "lqr-speed": {p["controller"]: p for p in tuning["matched_fast"]}}
+    for target, key in [("prnn-abc-speed", "target_settling_time"),
+                        ("lqr-speed", "fast_target_settling_time")]:
+        for p in found[target].values():
+            assert abs(p["settling_time"] - tuning[key]) <= 0.02 * tuning[key], p
+    for sample in summary:
+        name = sample["tuning"]["name"]
+        for c in sample["controllers"]:
+            column = "lqr_r" if c["gain_name"] == "r" else "c1"
+            default = 0.01 if column == "lqr_r" else 5.0
+            gains = {float(r[column]) for r in rows(sample["name"])
+                     if r["controller"] == c["controller"]}
+            assert gains == {c["gain"]}, (sample["name"], c["controller"], gains)
+            if column == "c1":
+                assert {float(r["c2"]) for r in rows(sample["name"])
+                        if r["controller"] == c["controller"]} == {c["gain"]}
+            if name == "defaults":
+                assert c["gain"] == default, c
+            else:
+                assert c["gain"] == found[name][c["controller"]]["gain"], (name, c)
+        if name != "defaults":
+            assert any(c["gain"] != (0.01 if c["gain_name"] == "r" else 5.0)
+                       for c in sample["controllers"]), sample["name"]
+    # The LQR-speed tuning is faster than prnn-abc's: every backstepping gain is higher there.
+    for c, p in found["lqr-speed"].items():
+        if p["gain_name"] == "c1 = c2" and c in found["prnn-abc-speed"]:
+            assert p["gain"] > found["prnn-abc-speed"][c]["gain"], c
 
 
 def saved_by_full_force(x1, x2, side, u_max=10.0, h=1e-3):

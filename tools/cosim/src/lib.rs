@@ -21,6 +21,7 @@ pub mod output;
 pub mod report;
 pub mod roa;
 pub mod run;
+pub mod samples;
 pub mod scenario;
 pub mod ssp;
 pub mod stats;

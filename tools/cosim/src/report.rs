@@ -14,13 +14,14 @@ use crate::evaluate::{evaluate, Outcome};
 use crate::fmi_import::Fmu;
 use crate::roa::{grid_map, RecoverableSet, RoaMap};
 use crate::scenario::{PlantKind, Scenario, StartValue};
-use crate::stats::{bootstrap_mean_ci, mean, sign_test, wilson};
+pub use crate::samples::{ControllerStats, Paired, SampleReport, SampleTuning};
+use crate::samples::{balanced, sample_stats, tuned_by_r, variant_text, VARIANTS};
+use crate::stats::{bootstrap_mean_ci, mean};
 use crate::sweep::{self, RunOutcomes, Sweep};
 use anyhow::{Context, Result};
 use plotters::prelude::*;
 use rayon::prelude::*;
 use serde::Serialize;
-use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -69,64 +70,6 @@ pub struct LagPoint {
     pub outcome: Outcome,
 }
 
-/// A paired comparison of `prnn-abc` with another controller on the same draws, by the RMS error
-/// after 5 s (a fallen run counts as the worst).
-#[derive(Debug, Clone, Copy, Serialize)]
-pub struct Paired {
-    /// Draws on which `prnn-abc` has the lower error.
-    pub prnn_abc_better: usize,
-    /// Draws on which the other controller has the lower error.
-    pub other_better: usize,
-    /// Draws with equal errors (both fell).
-    pub ties: usize,
-    /// Two-sided p-value of the exact sign test (ties left out).
-    pub p_value: f64,
-}
-
-/// One controller over a robustness sample.
-#[derive(Debug, Clone, Serialize)]
-pub struct ControllerStats {
-    /// The controller's name.
-    pub controller: String,
-    /// What it knows.
-    pub group: String,
-    /// Runs (one per draw).
-    pub runs: usize,
-    /// Runs in which the pole fell.
-    pub fell: usize,
-    /// Runs balanced within 5 s.
-    pub balanced: usize,
-    /// `balanced / runs`.
-    pub balanced_share: f64,
-    /// The 95 % Wilson interval of `balanced_share`.
-    pub balanced_ci: [f64; 2],
-    /// Mean RMS error after 5 s over the runs that did not fall, in rad.
-    pub mean_rms: f64,
-    /// Its 95 % bootstrap interval, in rad.
-    pub mean_rms_ci: [f64; 2],
-    /// Longest time the raw command lay outside the bound, in s.
-    pub max_time_outside_bound: f64,
-    /// Against `prnn-abc` on the same draws (none for `prnn-abc` itself).
-    pub versus_prnn_abc: Option<Paired>,
-}
-
-/// One robustness sample: the sweep file with a sensor variant.
-#[derive(Debug, Clone, Serialize)]
-pub struct SampleReport {
-    /// `nominal`, `noise` or `delay`.
-    pub name: String,
-    /// What the variant adds to the sweep file.
-    pub variant: String,
-    /// The sweep's description.
-    pub description: String,
-    /// Draws (each run with every controller).
-    pub draws: usize,
-    /// Wall time of the sample in s.
-    pub wall_time_s: f64,
-    /// One entry per controller, in the report's order.
-    pub controllers: Vec<ControllerStats>,
-}
-
 /// One run of the tuning sweep on `regulation-0.2`.
 #[derive(Debug, Clone, Serialize)]
 pub struct TuningPoint {
@@ -154,6 +97,10 @@ pub struct Tuning {
     /// Each controller tuned to the target within 2 % (absent if no gain in the searched range
     /// reaches it).
     pub matched: Vec<TuningPoint>,
+    /// The faster target: the default `lqr`'s settling time, in s.
+    pub fast_target_settling_time: f64,
+    /// Each controller tuned to the faster target within 2 %.
+    pub matched_fast: Vec<TuningPoint>,
 }
 
 /// One point of the network-rate sensitivity of `prnn-abc`.
@@ -290,7 +237,7 @@ fn run_sweep_text(text: &str, fmu: &Fmu) -> Result<(Sweep, RunOutcomes)> {
 }
 
 /// The report's stages, announced as they start (one plain line each on stderr).
-const STAGES: usize = 8;
+const STAGES: usize = 10;
 
 fn stage(k: usize, what: &str, started: Instant) {
     eprintln!(
@@ -317,41 +264,6 @@ fn geomspace(lo: f64, hi: f64, n: usize) -> Vec<f64> {
         .collect()
 }
 
-/// The sensor variants of the robustness sample: name, the sweep parameters they set, and what
-/// they mean.
-const VARIANTS: [(&str, &str, &str); 3] = [
-    ("nominal", "", "the sweep file as it is"),
-    (
-        "noise",
-        "noise_x1 = 0.001\nnoise_x2 = 0.01\nnoise_x2_dot = 0.5\nacceleration_source = 1\n",
-        "white Gaussian noise of 1 mrad on x1, 0.01 rad/s on x2 and 0.5 rad/s^2 on a measured acceleration, which the estimators use (acceleration_source = 1)",
-    ),
-    (
-        "delay",
-        "delay = 1\n",
-        "the controller sees the state of the previous communication point (one period of delay)",
-    ),
-];
-
-/// The robustness sweep file's text with a variant's parameters set (and, in quick mode, `runs`
-/// cut to `draws`).
-fn variant_text(base: &str, parameters: &str, draws: Option<usize>) -> Result<String> {
-    let mut doc: toml::Table = toml::from_str(base)?;
-    let extra: toml::Table = toml::from_str(parameters)?;
-    let params = doc
-        .entry("parameters")
-        .or_insert_with(|| toml::Value::Table(toml::Table::new()));
-    if let toml::Value::Table(t) = params {
-        for (k, v) in extra {
-            t.insert(k, v);
-        }
-    }
-    if let Some(n) = draws {
-        doc.insert("runs".into(), toml::Value::Integer(n as i64));
-    }
-    Ok(toml::to_string(&doc)?)
-}
-
 fn row(scenario: &str, kind: ControllerKind, plant: PlantKind, o: &Outcome) -> ResultRow {
     ResultRow {
         scenario: scenario.to_string(),
@@ -368,92 +280,6 @@ fn row(scenario: &str, kind: ControllerKind, plant: PlantKind, o: &Outcome) -> R
         max_abs_x1: o.max_abs_x1,
         balance_time: o.balance_time,
     }
-}
-
-fn balanced(o: &Outcome) -> bool {
-    !o.fell && o.balance_time <= 5.0
-}
-
-/// The statistics of one sample from its runs: per controller, the share balanced, the mean
-/// error and the paired comparison with `prnn-abc` on the same draws.
-fn sample_stats(sw: &Sweep, outcomes: &RunOutcomes) -> Vec<ControllerStats> {
-    let mut by: BTreeMap<String, BTreeMap<usize, Outcome>> = BTreeMap::new();
-    for (i, (values, o)) in outcomes.iter().enumerate() {
-        by.entry(values[0].to_string())
-            .or_default()
-            .insert(sw.draw(i), *o);
-    }
-    let error = |o: &Outcome| {
-        if o.fell || !o.rms_error_after_5s.is_finite() {
-            f64::INFINITY
-        } else {
-            o.rms_error_after_5s
-        }
-    };
-    let reference = by.get(ControllerKind::PrnnAbc.name()).cloned();
-    ControllerKind::ALL
-        .iter()
-        .filter_map(|&kind| {
-            let runs = by.get(kind.name())?;
-            let n = runs.len();
-            let fell = runs.values().filter(|o| o.fell).count();
-            let ok = runs.values().filter(|o| balanced(o)).count();
-            let rms: Vec<f64> = runs
-                .values()
-                .filter(|o| !o.fell && o.rms_error_after_5s.is_finite())
-                .map(|o| o.rms_error_after_5s)
-                .collect();
-            let (lo, hi) = bootstrap_mean_ci(&rms, 2000, 0x5eed);
-            let (wlo, whi) = wilson(ok, n);
-            let versus = match (&reference, kind) {
-                (_, ControllerKind::PrnnAbc) | (None, _) => None,
-                (Some(r), _) => {
-                    let (mut better, mut worse, mut ties) = (0, 0, 0);
-                    for (draw, o) in runs {
-                        let Some(p) = r.get(draw) else { continue };
-                        let (a, b) = (error(p), error(o));
-                        if a < b {
-                            better += 1;
-                        } else if b < a {
-                            worse += 1;
-                        } else {
-                            ties += 1;
-                        }
-                    }
-                    Some(Paired {
-                        prnn_abc_better: better,
-                        other_better: worse,
-                        ties,
-                        p_value: sign_test(better, worse),
-                    })
-                }
-            };
-            Some(ControllerStats {
-                controller: kind.name().into(),
-                group: kind.knowledge().title().into(),
-                runs: n,
-                fell,
-                balanced: ok,
-                balanced_share: ok as f64 / n.max(1) as f64,
-                balanced_ci: [wlo, whi],
-                mean_rms: mean(&rms),
-                mean_rms_ci: [lo, hi],
-                max_time_outside_bound: runs
-                    .values()
-                    .map(|o| o.time_outside_bound)
-                    .fold(0.0, f64::max),
-                versus_prnn_abc: versus,
-            })
-        })
-        .collect()
-}
-
-/// The backstepping family tuned by `c1 = c2`, the linear-quadratic one by `r`.
-fn tuned_by_r(kind: ControllerKind) -> bool {
-    matches!(
-        kind,
-        ControllerKind::Lqr | ControllerKind::Mpc | ControllerKind::LqrDob | ControllerKind::MpcDob
-    )
 }
 
 /// `scenario` with the gain of `kind` set to `gain`.
@@ -479,7 +305,7 @@ fn tuning_point(
     let o = evaluate(kind, Some(fmu), &sc, PlantKind::Analytic, true, &mut |_| {})?;
     Ok(TuningPoint {
         controller: kind.name().into(),
-        gain_name: if tuned_by_r(kind) { "r" } else { "c1 = c2" }.into(),
+        gain_name: crate::samples::gain_name(kind).into(),
         gain,
         settling_time: o.settling_time,
         integral_u2: o.integral_u2,
@@ -725,48 +551,11 @@ pub fn run(options: &Options) -> Result<PathBuf> {
     plot_lag(&out.join("network-lag.png"), &lag_rate, &lag_step)?;
     timings.push(("network lag", t0.elapsed().as_secs_f64()));
 
-    // 5. Robustness: the shipped sweep file and its sensor variants.
-    stage(5, "the robustness samples (nominal, noise, delay)", started);
-    let t0 = Instant::now();
-    let base = std::fs::read_to_string(&options.robustness)
-        .with_context(|| format!("reading {}", options.robustness.display()))?;
-    let mut samples = Vec::new();
-    for (name, params, variant) in VARIANTS {
-        let text = variant_text(&base, params, quick.then_some(QUICK_DRAWS))?;
-        let sw = Sweep::parse(&text)
-            .with_context(|| format!("{} ({name})", options.robustness.display()))?;
-        let t = Instant::now();
-        let (_, outcomes) = sweep::run_with_outcomes(
-            &sw,
-            &out.join("robustness").join(name),
-            &sweep::Options {
-                threads: None,
-                shard: None,
-                fmu: Some(options.fmu.clone()),
-                progress: true,
-            },
-        )?;
-        let draws = (0..sw.len()).map(|i| sw.draw(i)).max().map_or(0, |d| d + 1);
-        samples.push(SampleReport {
-            name: name.into(),
-            variant: variant.into(),
-            description: sw.description.clone(),
-            draws,
-            wall_time_s: t.elapsed().as_secs_f64(),
-            controllers: sample_stats(&sw, &outcomes),
-        });
-    }
-    std::fs::write(
-        out.join("robustness.json"),
-        serde_json::to_string_pretty(&samples)? + "\n",
-    )?;
-    timings.push(("robustness samples", t0.elapsed().as_secs_f64()));
-
-    // 6. Tuning: Pareto fronts and the comparison at matched settling time.
-    stage(6, "tuning: settling time against effort", started);
+    // 5. Tuning: Pareto fronts and every controller matched to two settling times.
+    stage(5, "tuning: settling time against effort, two matched speeds", started);
     let t0 = Instant::now();
     let k = if quick { 4 } else { 12 };
-    let gains: Vec<(ControllerKind, f64)> = TUNED
+    let gains: Vec<(ControllerKind, f64)> = ControllerKind::ALL
         .iter()
         .flat_map(|&kind| {
             // The grid and the default gain (r = 0.01, c1 = c2 = 5 1/s).
@@ -787,24 +576,31 @@ pub fn run(options: &Options) -> Result<PathBuf> {
         .par_iter()
         .map(|&(kind, g)| tuning_point(kind, &fmu, &reg02, g))
         .collect::<Result<_>>()?;
-    let target = rows
-        .iter()
-        .find(|r| {
-            r.scenario == "regulation-0.2" && r.controller == "prnn-abc" && r.plant == "analytic"
-        })
-        .map(|r| r.settling_time)
-        .unwrap_or(f64::NAN);
-    let matched: Vec<TuningPoint> = TUNED
-        .par_iter()
-        .map(|&kind| match_settling(kind, &fmu, &reg02, &points, target))
-        .collect::<Result<Vec<_>>>()?
-        .into_iter()
-        .flatten()
-        .collect();
+    let settling_of = |c: &str| {
+        rows.iter()
+            .find(|r| r.scenario == "regulation-0.2" && r.controller == c && r.plant == "analytic")
+            .map(|r| r.settling_time)
+            .unwrap_or(f64::NAN)
+    };
+    let target = settling_of(ControllerKind::PrnnAbc.name());
+    let fast_target = settling_of(ControllerKind::Lqr.name());
+    let match_all = |target: f64| -> Result<Vec<TuningPoint>> {
+        Ok(ControllerKind::ALL
+            .par_iter()
+            .map(|&kind| match_settling(kind, &fmu, &reg02, &points, target))
+            .collect::<Result<Vec<_>>>()?
+            .into_iter()
+            .flatten()
+            .collect())
+    };
+    let matched = match_all(target)?;
+    let matched_fast = match_all(fast_target)?;
     let tuning = Tuning {
         target_settling_time: target,
         points,
         matched,
+        fast_target_settling_time: fast_target,
+        matched_fast,
     };
     std::fs::write(
         out.join("tuning.json"),
@@ -813,8 +609,100 @@ pub fn run(options: &Options) -> Result<PathBuf> {
     plot_pareto(&out.join("tuning-pareto.png"), &tuning)?;
     timings.push(("tuning", t0.elapsed().as_secs_f64()));
 
-    // 7. The network rate of prnn-abc under model error, noise and delay.
-    stage(7, "sensitivity of prnn-abc to the network rate", started);
+    // 6. Robustness: the shipped sweep file and its sensor variants, at the defaults and at
+    // both matched speeds.
+    stage(
+        6,
+        "the robustness samples (nominal, noise, delay) at the defaults and at two matched speeds",
+        started,
+    );
+    let t0 = Instant::now();
+    let base = std::fs::read_to_string(&options.robustness)
+        .with_context(|| format!("reading {}", options.robustness.display()))?;
+    let tunings = sample_tunings(&tuning);
+    let mut samples = Vec::new();
+    for (tune, gains) in &tunings {
+        for (variant_name, params, variant) in VARIANTS {
+            let name = sample_name(variant_name, tune);
+            let text = variant_text(&base, params, quick.then_some(QUICK_DRAWS), gains.as_deref())?;
+            eprintln!("  sample {name}");
+            samples.push(run_sample(
+                &name,
+                variant_name,
+                variant,
+                tune,
+                &text,
+                &out.join("robustness").join(&name),
+                &options.fmu,
+            )?);
+        }
+    }
+    std::fs::write(
+        out.join("robustness.json"),
+        serde_json::to_string_pretty(&samples)? + "\n",
+    )?;
+    timings.push(("robustness samples", t0.elapsed().as_secs_f64()));
+
+    // 7. The effort front: every controller over its gain on the first draws of the sample.
+    stage(7, "the RMS-against-effort front over each controller's gain", started);
+    let t0 = Instant::now();
+    let front_draws = if quick { QUICK_DRAWS } else { FRONT_DRAWS };
+    let mut front = Vec::new();
+    for (k, &(c, r)) in FRONT_GAINS.iter().enumerate() {
+        let gains: Vec<(ControllerKind, f64)> = ControllerKind::ALL
+            .iter()
+            .map(|&kind| (kind, if tuned_by_r(kind) { r } else { c }))
+            .collect();
+        let text = variant_text(&base, "", Some(front_draws), Some(&gains))?;
+        eprintln!(
+            "  front point {}/{}: c1 = c2 = {c} 1/s, r = {r} 1/N^2",
+            k + 1,
+            FRONT_GAINS.len()
+        );
+        let (sw, outcomes) = run_sweep_text(&text, &fmu)?;
+        front.extend(sample_stats(&sw, &outcomes));
+    }
+    std::fs::write(
+        out.join("front.json"),
+        serde_json::to_string_pretty(&serde_json::json!({
+            "draws": front_draws, "points": front
+        }))? + "\n",
+    )?;
+    plot_front(&out.join("effort-front.png"), &front)?;
+    timings.push(("effort front", t0.elapsed().as_secs_f64()));
+
+    // 8. Measurement delay from 1 to 50 ms, at the defaults and at prnn-abc's speed.
+    stage(8, "the delay sweep (1 to 50 ms of measurement delay)", started);
+    let t0 = Instant::now();
+    let delay_draws = if quick { QUICK_DRAWS } else { DELAY_DRAWS };
+    let mut delays = Vec::new();
+    for (tune, gains) in tunings.iter().take(2) {
+        for steps in DELAY_STEPS {
+            let text = variant_text(
+                &base,
+                &format!("delay = {steps}\n"),
+                Some(delay_draws),
+                gains.as_deref(),
+            )?;
+            eprintln!("  {} ms of delay, {}", steps, tune.name);
+            let (sw, outcomes) = run_sweep_text(&text, &fmu)?;
+            delays.push(DelayPoint {
+                tuning: tune.name.clone(),
+                delay_s: steps as f64 * 1e-3,
+                delay_ms: steps as f64,
+                draws: delay_draws,
+                controllers: sample_stats(&sw, &outcomes),
+            });
+        }
+    }
+    std::fs::write(
+        out.join("delay.json"),
+        serde_json::to_string_pretty(&delays)? + "\n",
+    )?;
+    timings.push(("delay sweep", t0.elapsed().as_secs_f64()));
+
+    // 9. The network rate of prnn-abc under model error, noise and delay.
+    stage(9, "sensitivity of prnn-abc to the network rate", started);
     let t0 = Instant::now();
     let mut sensitivity = Vec::new();
     let draws = if quick {
@@ -828,6 +716,7 @@ pub fn run(options: &Options) -> Result<PathBuf> {
                 &base,
                 &format!("{params}controller = \"prnn-abc\"\nprnn_rate = {rate:?}\n"),
                 Some(draws),
+                None,
             )?;
             let (_, outcomes) = run_sweep_text(&text, &fmu)?;
             let rms: Vec<f64> = outcomes
@@ -853,7 +742,7 @@ pub fn run(options: &Options) -> Result<PathBuf> {
     )?;
     timings.push(("network-rate sensitivity", t0.elapsed().as_secs_f64()));
 
-    stage(8, "writing REPORT.md", started);
+    stage(10, "writing REPORT.md", started);
     let data = Data {
         rows: &rows,
         maps: &maps,
@@ -863,6 +752,8 @@ pub fn run(options: &Options) -> Result<PathBuf> {
         tuning: &tuning,
         sensitivity: &sensitivity,
         costs: &costs,
+        front: &front,
+        delays: &delays,
     };
     let mut cites = Cites::default();
     let headline_md = headline(&data, &mut cites);
@@ -885,6 +776,123 @@ pub fn run(options: &Options) -> Result<PathBuf> {
     Ok(path)
 }
 
+/// The tunings the samples run at: the defaults, then every controller tuned to `prnn-abc`'s
+/// settling time at its defaults, then to the default `lqr`'s. A controller that cannot reach a
+/// target is left out of that tuning's samples.
+fn sample_tunings(tuning: &Tuning) -> Vec<(SampleTuning, Option<Vec<(ControllerKind, f64)>>)> {
+    let gains = |matched: &[TuningPoint]| -> Vec<(ControllerKind, f64)> {
+        ControllerKind::ALL
+            .iter()
+            .filter_map(|&k| {
+                matched
+                    .iter()
+                    .find(|p| p.controller == k.name())
+                    .map(|p| (k, p.gain))
+            })
+            .collect()
+    };
+    vec![
+        (
+            SampleTuning {
+                name: "defaults".into(),
+                description: "every controller at its default gains (c1 = c2 = 5 1/s, r = 0.01 1/N^2)".into(),
+                target_settling_time: f64::NAN,
+            },
+            None,
+        ),
+        (
+            SampleTuning {
+                name: "prnn-abc-speed".into(),
+                description: "every controller tuned to settle regulation-0.2 as fast as prnn-abc at its defaults".into(),
+                target_settling_time: tuning.target_settling_time,
+            },
+            Some(gains(&tuning.matched)),
+        ),
+        (
+            SampleTuning {
+                name: "lqr-speed".into(),
+                description: "every controller tuned to settle regulation-0.2 as fast as lqr at its defaults".into(),
+                target_settling_time: tuning.fast_target_settling_time,
+            },
+            Some(gains(&tuning.matched_fast)),
+        ),
+    ]
+}
+
+/// A sample's name: the variant's at the defaults (`nominal`), `<variant>-<tuning>` otherwise.
+fn sample_name(variant: &str, tuning: &SampleTuning) -> String {
+    if tuning.name == "defaults" {
+        variant.to_string()
+    } else {
+        format!("{variant}-{}", tuning.name)
+    }
+}
+
+/// Runs one sample from its sweep text into `dir` (its `runs.csv`) and gives its statistics.
+fn run_sample(
+    name: &str,
+    variant_name: &str,
+    variant: &str,
+    tuning: &SampleTuning,
+    text: &str,
+    dir: &Path,
+    fmu: &Path,
+) -> Result<SampleReport> {
+    let sw = Sweep::parse(text).with_context(|| format!("the sample {name}"))?;
+    let t = Instant::now();
+    let (_, outcomes) = sweep::run_with_outcomes(
+        &sw,
+        dir,
+        &sweep::Options {
+            threads: None,
+            shard: None,
+            fmu: Some(fmu.to_path_buf()),
+            progress: true,
+        },
+    )?;
+    let draws = (0..sw.len()).map(|i| sw.draw(i)).max().map_or(0, |d| d + 1);
+    Ok(SampleReport {
+        name: name.into(),
+        variant_name: variant_name.into(),
+        variant: variant.into(),
+        tuning: tuning.clone(),
+        description: sw.description.clone(),
+        draws,
+        wall_time_s: t.elapsed().as_secs_f64(),
+        controllers: sample_stats(&sw, &outcomes),
+    })
+}
+
+/// One point of the delay sweep.
+#[derive(Debug, Clone, Serialize)]
+pub struct DelayPoint {
+    /// The tuning's name ([`SampleTuning::name`]).
+    pub tuning: String,
+    /// The measurement delay in s (whole communication steps of 1 ms).
+    pub delay_s: f64,
+    /// The same in ms.
+    pub delay_ms: f64,
+    /// Draws of the robustness sample (its first ones).
+    pub draws: usize,
+    /// Every controller's statistics at this delay.
+    pub controllers: Vec<ControllerStats>,
+}
+
+/// The gains of the effort front's points: `(c1 = c2 in 1/s, r in 1/N^2)`, slowest first.
+const FRONT_GAINS: [(f64, f64); 5] = [
+    (2.5, 1.0),
+    (3.5, 0.1),
+    (5.0, 0.01),
+    (9.0, 1e-3),
+    (16.0, 1e-4),
+];
+/// Draws of the effort front (the robustness sample's first).
+const FRONT_DRAWS: usize = 200;
+/// Draws of each point of the delay sweep.
+const DELAY_DRAWS: usize = 200;
+/// The delays of the delay sweep in communication steps of 1 ms.
+const DELAY_STEPS: [u32; 6] = [1, 2, 5, 10, 20, 50];
+
 /// Draws per robustness sample and sensitivity point in quick mode.
 const QUICK_DRAWS: usize = 6;
 /// Draws per point of the network-rate sensitivity.
@@ -904,6 +912,8 @@ struct Data<'a> {
     tuning: &'a Tuning,
     sensitivity: &'a [SensitivityPoint],
     costs: &'a [Cost],
+    front: &'a [ControllerStats],
+    delays: &'a [DelayPoint],
 }
 
 impl Data<'_> {
@@ -929,6 +939,9 @@ impl Data<'_> {
     fn matched(&self, c: &str) -> Option<&TuningPoint> {
         self.tuning.matched.iter().find(|p| p.controller == c)
     }
+    fn matched_fast(&self, c: &str) -> Option<&TuningPoint> {
+        self.tuning.matched_fast.iter().find(|p| p.controller == c)
+    }
 }
 
 fn stats_path(sample: &str, c: &str, field: &str) -> String {
@@ -943,47 +956,36 @@ fn roa_path(c: &str, e: f64, d: f64, field: &str) -> String {
     format!("controller={c}/model_error={e:?}/disturbance={d:?}/{field}")
 }
 
-/// The README's headline: a table per group, then what the numbers say.
-pub fn headline_table(
-    data_rows: &[ResultRow],
-    samples: &[SampleReport],
-    maps: &[RoaMap],
-) -> String {
+/// The headline's table: every controller on the robustness sample at one tuning (its gain
+/// named), with the falls, the mean error over every run and over the runs that stayed up, and
+/// the paired comparison with `prnn-abc` with its effect size.
+pub fn sample_table(sample: &SampleReport) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "| group | controller | robustness sample: balanced [95 % CI] | mean RMS error after 5 s / rad [95 % CI] | `prnn-abc` better / other better (sign test p) | regulation-0.2: settling / s, integral u^2 / N^2 s | share of the recoverable set at 10 N |"
+        "| group | controller | gain | fell | balanced [95 % CI] | mean RMS error after 5 s, every run (falls at pi/2) / rad [95 % CI] | the same, runs that stayed up | mean integral u^2 / N^2 s | `prnn-abc` better / other better (sign test p) | median error ratio other / `prnn-abc` [95 % CI] |"
     );
-    let _ = writeln!(s, "|---|---|---|---|---|---|---|");
-    let nominal = samples.iter().find(|x| x.name == "nominal");
-    for kind in ControllerKind::ALL {
-        let c = kind.name();
-        let st = nominal.and_then(|x| x.controllers.iter().find(|s| s.controller == c));
-        let reg = data_rows
-            .iter()
-            .find(|r| r.scenario == "regulation-0.2" && r.controller == c && r.plant == "analytic");
-        let roa = maps
-            .iter()
-            .find(|m| m.controller == c && m.model_error == 0.0 && m.disturbance == 0.0);
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|");
+    for c in &sample.controllers {
         let _ = writeln!(
             s,
-            "| {} | `{c}` | {} | {} | {} | {} | {} |",
-            kind.knowledge().title(),
-            st.map(|x| format!(
-                "{:.1} % [{:.1}, {:.1}]",
-                100.0 * x.balanced_share,
-                100.0 * x.balanced_ci[0],
-                100.0 * x.balanced_ci[1]
-            ))
-            .unwrap_or_else(|| "-".into()),
-            st.map(|x| format!(
-                "{} [{}, {}]",
-                f(x.mean_rms),
-                f(x.mean_rms_ci[0]),
-                f(x.mean_rms_ci[1])
-            ))
-            .unwrap_or_else(|| "-".into()),
-            st.and_then(|x| x.versus_prnn_abc)
+            "| {} | `{}` | {} = {} | {} | {:.1} % [{:.1}, {:.1}] | {} [{}, {}] | {} [{}, {}] | {} | {} | {} |",
+            c.group,
+            c.controller,
+            c.gain_name,
+            f(c.gain),
+            c.fell,
+            100.0 * c.balanced_share,
+            100.0 * c.balanced_ci[0],
+            100.0 * c.balanced_ci[1],
+            f(c.mean_rms_all),
+            f(c.mean_rms_all_ci[0]),
+            f(c.mean_rms_all_ci[1]),
+            f(c.mean_rms),
+            f(c.mean_rms_ci[0]),
+            f(c.mean_rms_ci[1]),
+            f(c.mean_integral_u2),
+            c.versus_prnn_abc
                 .map(|p| format!(
                     "{} / {} (p = {})",
                     p.prnn_abc_better,
@@ -991,141 +993,246 @@ pub fn headline_table(
                     f(p.p_value)
                 ))
                 .unwrap_or_else(|| "-".into()),
-            reg.map(|r| format!("{}, {}", f(r.settling_time), f(r.integral_u2)))
-                .unwrap_or_else(|| "-".into()),
-            roa.map(|m| format!("{:.1} %", 100.0 * m.share_of_recoverable))
+            c.versus_prnn_abc
+                .map(|p| format!(
+                    "{} [{}, {}]",
+                    f(p.median_ratio),
+                    f(p.median_ratio_ci[0]),
+                    f(p.median_ratio_ci[1])
+                ))
                 .unwrap_or_else(|| "-".into()),
         );
     }
     s
 }
 
-fn headline(d: &Data, cites: &mut Cites) -> String {
-    let mut s = headline_table(d.rows, d.samples, d.maps);
-    let _ = writeln!(s);
+/// One ranking sentence of a sample: the lowest mean error over every run, `prnn-abc`'s, and
+/// `prnn-abc` against the best other controller and against `lqr-dob` on the same draws.
+fn ranking(d: &Data, cites: &mut Cites, sample: &str) -> String {
     let r = "robustness.json";
-    // The best mean error of the nominal sample.
-    if let Some(nominal) = d.sample("nominal") {
-        let ranked: Vec<&ControllerStats> = {
-            let mut v: Vec<&ControllerStats> = nominal
-                .controllers
-                .iter()
-                .filter(|c| c.mean_rms.is_finite())
-                .collect();
-            v.sort_by(|a, b| a.mean_rms.total_cmp(&b.mean_rms));
-            v
-        };
-        if let (Some(best), Some(ours)) = (ranked.first(), d.stats("nominal", "prnn-abc")) {
-            let draws = cites.int(nominal.draws, r, "name=nominal/draws".into());
-            let b = &best.controller;
-            let bm = cites.num(best.mean_rms, r, stats_path("nominal", b, "mean_rms"));
-            let blo = cites.num(
-                best.mean_rms_ci[0],
-                r,
-                stats_path("nominal", b, "mean_rms_ci/0"),
-            );
-            let bhi = cites.num(
-                best.mean_rms_ci[1],
-                r,
-                stats_path("nominal", b, "mean_rms_ci/1"),
-            );
-            let om = cites.num(
-                ours.mean_rms,
-                r,
-                stats_path("nominal", "prnn-abc", "mean_rms"),
-            );
-            let olo = cites.num(
-                ours.mean_rms_ci[0],
-                r,
-                stats_path("nominal", "prnn-abc", "mean_rms_ci/0"),
-            );
-            let ohi = cites.num(
-                ours.mean_rms_ci[1],
-                r,
-                stats_path("nominal", "prnn-abc", "mean_rms_ci/1"),
-            );
-            let _ = write!(
-                s,
-                "**Tracking under model error.** Over the robustness sample ({draws} draws, every controller on each) the lowest mean RMS error after 5 s is `{b}`'s, {bm} rad [{blo}, {bhi}]; `prnn-abc` (the informed estimator) has {om} rad [{olo}, {ohi}]."
-            );
-            if b != "prnn-abc" {
-                if let Some(p) = best.versus_prnn_abc {
-                    let w = cites.int(
-                        p.other_better,
-                        r,
-                        stats_path("nominal", b, "versus_prnn_abc/other_better"),
-                    );
-                    let l = cites.int(
-                        p.prnn_abc_better,
-                        r,
-                        stats_path("nominal", b, "versus_prnn_abc/prnn_abc_better"),
-                    );
-                    let pv = cites.num(
-                        p.p_value,
-                        r,
-                        stats_path("nominal", b, "versus_prnn_abc/p_value"),
-                    );
-                    let _ = write!(
-                        s,
-                        " On the same draws `{b}` has the lower error {w} times and `prnn-abc` {l} times (sign test p = {pv})."
-                    );
-                }
-            }
-            let _ = writeln!(s);
-            let _ = writeln!(s);
-        }
-        // The disturbance estimate against the parameter adaptation, within the family.
-        if let (Some(dob), Some(ours), Some(fixed)) = (
-            d.stats("nominal", "prnn-abc-dob"),
-            d.stats("nominal", "prnn-abc"),
-            d.stats("nominal", "prnn-abc-no-rls"),
-        ) {
-            let fm = cites.num(
-                fixed.mean_rms,
-                r,
-                stats_path("nominal", "prnn-abc-no-rls", "mean_rms"),
-            );
-            let dm = cites.num(
-                dob.mean_rms,
-                r,
-                stats_path("nominal", "prnn-abc-dob", "mean_rms"),
-            );
-            let om = cites.num(
-                ours.mean_rms,
-                r,
-                stats_path("nominal", "prnn-abc", "mean_rms"),
-            );
-            let _ = write!(
-                s,
-                "**What each estimate adds.** Within the PRNN-ABC family the mean error goes from {fm} rad with the fixed model to {dm} rad with the disturbance estimate alone (`prnn-abc-dob`) and {om} rad with the parameters adapted as well (`prnn-abc`)."
-            );
-            if let Some(p) = dob.versus_prnn_abc {
-                let a = cites.int(
-                    p.prnn_abc_better,
-                    r,
-                    stats_path("nominal", "prnn-abc-dob", "versus_prnn_abc/prnn_abc_better"),
-                );
-                let b = cites.int(
-                    p.other_better,
-                    r,
-                    stats_path("nominal", "prnn-abc-dob", "versus_prnn_abc/other_better"),
-                );
-                let pv = cites.num(
-                    p.p_value,
-                    r,
-                    stats_path("nominal", "prnn-abc-dob", "versus_prnn_abc/p_value"),
-                );
-                let _ = write!(
-                    s,
-                    " The parameter RLS lowers the error against the disturbance estimate alone on {a} draws and raises it on {b} (p = {pv})."
-                );
-            }
-            let _ = writeln!(s);
-            let _ = writeln!(s);
-        }
+    let mut s = String::new();
+    let Some(x) = d.sample(sample) else {
+        return s;
+    };
+    let Some(ours) = d.stats(sample, "prnn-abc") else {
+        return s;
+    };
+    let mut ranked: Vec<&ControllerStats> = x
+        .controllers
+        .iter()
+        .filter(|c| c.mean_rms_all.is_finite())
+        .collect();
+    ranked.sort_by(|a, b| a.mean_rms_all.total_cmp(&b.mean_rms_all));
+    let place = ranked
+        .iter()
+        .position(|c| c.controller == "prnn-abc")
+        .map_or(0, |p| p + 1);
+    let mean_of = |cites: &mut Cites, c: &str| {
+        let m = d.stats(sample, c).map_or(f64::NAN, |st| st.mean_rms_all);
+        let lo = d.stats(sample, c).map_or(f64::NAN, |st| st.mean_rms_all_ci[0]);
+        let hi = d.stats(sample, c).map_or(f64::NAN, |st| st.mean_rms_all_ci[1]);
+        format!(
+            "{} rad [{}, {}]",
+            cites.num(m, r, stats_path(sample, c, "mean_rms_all")),
+            cites.num(lo, r, stats_path(sample, c, "mean_rms_all_ci/0")),
+            cites.num(hi, r, stats_path(sample, c, "mean_rms_all_ci/1"))
+        )
+    };
+    let om = mean_of(cites, "prnn-abc");
+    let fell = cites.int(ours.fell, r, stats_path(sample, "prnn-abc", "fell"));
+    let _ = write!(
+        s,
+        "`prnn-abc` has a mean RMS error after 5 s of {om} over every run ({fell} falls), the {} lowest of {}",
+        ordinal(place),
+        ranked.len()
+    );
+    let mut others: Vec<&str> = Vec::new();
+    if let Some(best) = ranked.iter().find(|c| c.controller != "prnn-abc") {
+        others.push(&best.controller);
     }
-    // Matched tuning.
+    if !others.contains(&"lqr-dob") && d.stats(sample, "lqr-dob").is_some() {
+        others.push("lqr-dob");
+    }
+    let mut parts = Vec::new();
+    for c in others {
+        let Some(p) = d.stats(sample, c).and_then(|st| st.versus_prnn_abc) else {
+            continue;
+        };
+        let m = mean_of(cites, c);
+        let ratio = cites.num(
+            p.median_ratio,
+            r,
+            stats_path(sample, c, "versus_prnn_abc/median_ratio"),
+        );
+        let lo = cites.num(
+            p.median_ratio_ci[0],
+            r,
+            stats_path(sample, c, "versus_prnn_abc/median_ratio_ci/0"),
+        );
+        let hi = cites.num(
+            p.median_ratio_ci[1],
+            r,
+            stats_path(sample, c, "versus_prnn_abc/median_ratio_ci/1"),
+        );
+        let a = cites.int(
+            p.prnn_abc_better,
+            r,
+            stats_path(sample, c, "versus_prnn_abc/prnn_abc_better"),
+        );
+        let b = cites.int(
+            p.other_better,
+            r,
+            stats_path(sample, c, "versus_prnn_abc/other_better"),
+        );
+        let pv = cites.num(p.p_value, r, stats_path(sample, c, "versus_prnn_abc/p_value"));
+        let fell = cites.int(
+            d.stats(sample, c).map_or(0, |st| st.fell),
+            r,
+            stats_path(sample, c, "fell"),
+        );
+        parts.push(format!(
+            "`{c}` {m} ({fell} falls; its error over `prnn-abc`'s has a median ratio of {ratio} [{lo}, {hi}], `prnn-abc` lower on {a} draws, `{c}` on {b}, p = {pv})"
+        ));
+    }
+    if !parts.is_empty() {
+        let _ = write!(s, "; {}", parts.join("; "));
+    }
+    let _ = write!(s, ".");
+    s
+}
+
+fn ordinal(k: usize) -> String {
+    match k {
+        1 => "1st".into(),
+        2 => "2nd".into(),
+        3 => "3rd".into(),
+        k => format!("{k}th"),
+    }
+}
+
+fn headline(d: &Data, cites: &mut Cites) -> String {
+    let mut s = String::new();
     let t = "tuning.json";
+    let r = "robustness.json";
+    let draws = d.sample("nominal").map_or(0, |x| x.draws);
+    let draws = cites.int(draws, r, "name=nominal/draws".into());
+    // At equal speed, both ways.
+    for (sample, target, what) in [
+        (
+            "nominal-prnn-abc-speed",
+            d.tuning.target_settling_time,
+            "target_settling_time",
+        ),
+        (
+            "nominal-lqr-speed",
+            d.tuning.fast_target_settling_time,
+            "fast_target_settling_time",
+        ),
+    ] {
+        if d.sample(sample).is_none() {
+            continue;
+        }
+        let tt = cites.num(target, t, what.into());
+        let (title, whose, list) = if sample == "nominal-prnn-abc-speed" {
+            (
+                "At equal speed, `prnn-abc`'s",
+                "`prnn-abc`'s at its defaults",
+                "matched",
+            )
+        } else {
+            (
+                "At equal speed, the LQR's",
+                "the default `lqr`'s",
+                "matched_fast",
+            )
+        };
+        let gain = |cites: &mut Cites, c: &str| {
+            let g = if list == "matched" {
+                d.matched(c)
+            } else {
+                d.matched_fast(c)
+            };
+            g.map(|p| cites.num(p.gain, t, format!("{list}/controller={c}/gain")))
+                .unwrap_or_else(|| "-".into())
+        };
+        let bs = gain(cites, "exact-qp");
+        let lq = gain(cites, "lqr");
+        let _ = writeln!(
+            s,
+            "**{title}.** Every controller tuned so that it settles `regulation-0.2` in {tt} s ({whose}, within 2 %: c1 = c2 = {bs} 1/s for `exact-qp`, r = {lq} 1/N^2 for `lqr`; each controller's gain is in the table of the report), over the robustness sample ({draws} draws, the same for every controller): {}\n",
+            ranking(d, cites, sample)
+        );
+    }
+    // At the defaults, named as such.
+    if d.sample("nominal").is_some() {
+        let st = d.result("regulation-0.2", "lqr", "analytic");
+        let lqr_settling = cites.num(
+            st.map_or(f64::NAN, |x| x.settling_time),
+            "results.json",
+            result_path("regulation-0.2", "lqr", "analytic", "settling_time"),
+        );
+        let ours = cites.num(
+            d.tuning.target_settling_time,
+            t,
+            "target_settling_time".into(),
+        );
+        let _ = writeln!(
+            s,
+            "**At the default gains** (c1 = c2 = 5 1/s, r = 0.01 1/N^2: the LQR settles `regulation-0.2` in {lqr_settling} s, `prnn-abc` in {ours} s, so this compares tunings as much as methods): {}\n",
+            ranking(d, cites, "nominal")
+        );
+    }
+    // The disturbance estimate against the parameter adaptation, within the family (the same
+    // gains).
+    if let (Some(dob), Some(ours), Some(fixed)) = (
+        d.stats("nominal", "prnn-abc-dob"),
+        d.stats("nominal", "prnn-abc"),
+        d.stats("nominal", "prnn-abc-no-rls"),
+    ) {
+        let fm = cites.num(
+            fixed.mean_rms_all,
+            r,
+            stats_path("nominal", "prnn-abc-no-rls", "mean_rms_all"),
+        );
+        let dm = cites.num(
+            dob.mean_rms_all,
+            r,
+            stats_path("nominal", "prnn-abc-dob", "mean_rms_all"),
+        );
+        let om = cites.num(
+            ours.mean_rms_all,
+            r,
+            stats_path("nominal", "prnn-abc", "mean_rms_all"),
+        );
+        let _ = write!(
+            s,
+            "**What each estimate adds.** Within the PRNN-ABC family (the same gains, c1 = c2 = 5 1/s) the mean error over every run goes from {fm} rad with the fixed model to {dm} rad with the disturbance estimate alone (`prnn-abc-dob`) and {om} rad with the parameters adapted as well (`prnn-abc`)."
+        );
+        if let Some(p) = dob.versus_prnn_abc {
+            let a = cites.int(
+                p.prnn_abc_better,
+                r,
+                stats_path("nominal", "prnn-abc-dob", "versus_prnn_abc/prnn_abc_better"),
+            );
+            let b = cites.int(
+                p.other_better,
+                r,
+                stats_path("nominal", "prnn-abc-dob", "versus_prnn_abc/other_better"),
+            );
+            let ratio = cites.num(
+                p.median_ratio,
+                r,
+                stats_path("nominal", "prnn-abc-dob", "versus_prnn_abc/median_ratio"),
+            );
+            let _ = write!(
+                s,
+                " The parameter RLS lowers the error against the disturbance estimate alone on {a} draws and raises it on {b} (median ratio {ratio})."
+            );
+        }
+        let _ = writeln!(s);
+        let _ = writeln!(s);
+    }
+    // Matched tuning: effort.
     if let Some(ours) = d.matched("prnn-abc") {
         let target = cites.num(
             d.tuning.target_settling_time,
@@ -1134,7 +1241,7 @@ fn headline(d: &Data, cites: &mut Cites) -> String {
         );
         let _ = write!(
             s,
-            "**Effort at equal speed.** Each controller's gain tuned so that it settles `regulation-0.2` in {target} s (within 2 %, `prnn-abc`'s settling at its defaults):"
+            "**Effort at equal speed.** On `regulation-0.2` at {target} s:"
         );
         let mut parts = Vec::new();
         for kind in TUNED {
@@ -1159,7 +1266,7 @@ fn headline(d: &Data, cites: &mut Cites) -> String {
         if let Some(c) = cheapest {
             let _ = write!(
                 s,
-                " The least effort at this speed is `{}`'s{}.",
+                " The least effort at this speed is `{}`'s{}. Over the robustness sample the fair picture is a front, tracking against effort over each controller's gain (the report's effort front).",
                 c.controller,
                 if c.controller == ours.controller {
                     ""
@@ -1171,9 +1278,9 @@ fn headline(d: &Data, cites: &mut Cites) -> String {
         let _ = writeln!(s);
         let _ = writeln!(s);
     }
-    // Sensors: noise and delay.
+    // Sensors: noise and delay, at prnn-abc's speed.
     let mut sensors = Vec::new();
-    for sample in ["noise", "delay"] {
+    for sample in ["noise-prnn-abc-speed", "delay-prnn-abc-speed"] {
         let Some(x) = d.sample(sample) else { continue };
         let mut parts = Vec::new();
         for c in ["prnn-abc", "prnn-abc-dob", "lqr-dob", "mpc-dob"] {
@@ -1189,7 +1296,7 @@ fn headline(d: &Data, cites: &mut Cites) -> String {
             }
         }
         let draws = cites.int(x.draws, r, format!("name={sample}/draws"));
-        let what = if sample == "noise" {
+        let what = if sample.starts_with("noise") {
             "sensor noise"
         } else {
             "one period of delay"
@@ -1197,22 +1304,45 @@ fn headline(d: &Data, cites: &mut Cites) -> String {
         sensors.push(format!("with {what} ({draws} draws) {}", parts.join(", ")));
     }
     if !sensors.is_empty() {
-        let _ = writeln!(
+        let _ = write!(
             s,
-            "**Noise and delay.** {} (`prnn-abc-dob` is `prnn-abc` without the parameter RLS; the variants are described under Robustness).\n",
+            "**Noise and delay**, at `prnn-abc`'s speed. {}.",
             capitalised(&sensors.join("; "))
         );
+        // The longest delay at which each of two controllers still balances every draw.
+        let mut longest = Vec::new();
+        for c in ["prnn-abc", "lqr-dob"] {
+            let best = d
+                .delays
+                .iter()
+                .filter(|p| p.tuning == "prnn-abc-speed")
+                .filter(|p| {
+                    p.controllers
+                        .iter()
+                        .any(|st| st.controller == c && st.balanced_share >= 0.95)
+                })
+                .map(|p| p.delay_s)
+                .fold(f64::NAN, f64::max);
+            if best.is_finite() {
+                let ms = 1e3 * best;
+                let text = cites.num(
+                    ms,
+                    "delay.json",
+                    format!("tuning=prnn-abc-speed/delay_ms={ms:?}/delay_ms"),
+                );
+                longest.push(format!("`{c}` up to {text} ms"));
+            }
+        }
+        if !longest.is_empty() {
+            let _ = write!(
+                s,
+                " Over 1 to 50 ms of measurement delay the longest delay at which a controller still balances at least 95 % of the draws is: {}.",
+                longest.join(", ")
+            );
+        }
+        let _ = writeln!(s, "\n");
     }
-    // Bound handling.
-    let outside = |prefix: &dyn Fn(&str) -> bool| {
-        d.rows
-            .iter()
-            .filter(|r| prefix(&r.controller))
-            .map(|r| r.time_outside_bound)
-            .fold(0.0, f64::max)
-    };
-    let prnn_raw = outside(&|c: &str| c.starts_with("prnn-abc"));
-    let mpc_raw = outside(&|c: &str| c.starts_with("mpc"));
+    // Bound handling, applied force against applied force.
     let worst = d
         .rows
         .iter()
@@ -1220,23 +1350,26 @@ fn headline(d: &Data, cites: &mut Cites) -> String {
         .max_by(|a, b| a.time_outside_bound.total_cmp(&b.time_outside_bound));
     if let Some(w) = worst {
         let text = cites.num(
-            prnn_raw,
+            w.time_outside_bound,
             "results.json",
             result_path(&w.scenario, &w.controller, &w.plant, "time_outside_bound"),
         );
         let _ = writeln!(
             s,
-            "**The bound.** Every controller's applied force stays within the bound (the FMU projects the network's output, ERRATA B.2). The network's raw output `u_prnn` lies outside it for up to {text} s of a shipped scenario's run (`{}` on `{}`, {} plant); the MPC's raw command {} (a hard constraint of its QP).\n",
+            "**The bound.** The network's raw output `u_prnn` lies outside the bound for up to {text} s of a shipped scenario's run (`{}` on `{}`, {} plant); the FMU projects it (ERRATA B.2), as every baseline but the MPC clips its command, and the MPC plans within the bound.\n",
             w.controller,
             w.scenario,
             w.plant,
-            if mpc_raw == 0.0 {
-                "never does".to_string()
-            } else {
-                "does too".to_string()
-            }
         );
     }
+    let _ = writeln!(
+        s,
+        "The robustness sample at `prnn-abc`'s speed:\n\n{}",
+        d.sample("nominal-prnn-abc-speed")
+            .or(d.sample("nominal"))
+            .map(sample_table)
+            .unwrap_or_default()
+    );
     s
 }
 
@@ -1328,29 +1461,32 @@ fn write_markdown(
     );
     let _ = writeln!(
         w,
-        "| controller | gain | settling / s | integral u^2 / N^2 s |\n|---|---|---|---|"
+        "Every controller is tuned twice: to `prnn-abc`'s settling time at its defaults ({} s) and to the default `lqr`'s ({} s). The robustness samples run at the defaults and at both.\n",
+        f(d.tuning.target_settling_time),
+        f(d.tuning.fast_target_settling_time)
     );
-    for kind in TUNED {
-        match d.matched(kind.name()) {
-            Some(m) => {
-                let _ = writeln!(
-                    w,
-                    "| `{}` | {} = {} | {} | {} |",
-                    m.controller,
-                    m.gain_name,
-                    f(m.gain),
-                    f(m.settling_time),
-                    f(m.integral_u2)
-                );
-            }
-            None => {
-                let _ = writeln!(
-                    w,
-                    "| `{}` | not reached in the searched range | - | - |",
-                    kind.name()
-                );
-            }
-        }
+    let _ = writeln!(
+        w,
+        "| controller | gain | at `prnn-abc`'s speed: gain, settling / s, integral u^2 / N^2 s | at the LQR's speed: gain, settling / s, integral u^2 / N^2 s |\n|---|---|---|---|"
+    );
+    let cell = |m: Option<&TuningPoint>| match m {
+        Some(m) => format!(
+            "{}, {}, {}",
+            f(m.gain),
+            f(m.settling_time),
+            f(m.integral_u2)
+        ),
+        None => "not reached in the searched range".into(),
+    };
+    for kind in ControllerKind::ALL {
+        let c = kind.name();
+        let _ = writeln!(
+            w,
+            "| `{c}` | {} | {} | {} |",
+            crate::samples::gain_name(kind),
+            cell(d.matched(c)),
+            cell(d.matched_fast(c))
+        );
     }
     let _ = writeln!(w);
 
@@ -1505,43 +1641,89 @@ fn write_markdown(
     let _ = writeln!(w, "## Robustness over Monte-Carlo samples\n");
     let _ = writeln!(
         w,
-        "`{}` ({}) and two sensor variants of it. Every controller runs every draw, so the controllers are compared in pairs on the same draws: `prnn-abc` better / other better counts the draws on which each has the lower RMS error after 5 s (a fallen run counts as the worst; draws on which both fall are ties), with the two-sided p-value of the exact sign test. Shares carry 95 % Wilson intervals, means 95 % percentile-bootstrap intervals (2,000 resamples). Rows in `robustness/<sample>/runs.csv`, statistics in `robustness.json`.\n",
+        "`{}` ({}) and two sensor variants of it. Every controller runs every draw, so the controllers are compared in pairs on the same draws: `prnn-abc` better / other better counts the draws on which each has the lower RMS error after 5 s (draws on which both fall are ties), with the two-sided p-value of the exact sign test, and the median over the draws of the ratio of the two errors (other / `prnn-abc`) with its bootstrap interval, the effect size. Falls are counted, not dropped: a fallen run's error is taken as pi/2 rad (the fall angle) in the mean over every run and in the paired comparisons; the mean over the runs that stayed up is given beside it. Each sample runs at a stated tuning: the defaults, or every controller tuned to one settling time on `regulation-0.2` (the gains are in the tables). Shares carry 95 % Wilson intervals, means and medians 95 % percentile-bootstrap intervals (2,000 resamples). Rows in `robustness/<sample>/runs.csv`, statistics in `robustness.json`.\n",
         options.robustness.display(),
         d.samples.first().map(|s| s.description.as_str()).unwrap_or("")
     );
     for sample in d.samples {
         let _ = writeln!(
             w,
-            "### {}: {}\n\n{} draws, {:.0} s.\n",
-            sample.name, sample.variant, sample.draws, sample.wall_time_s
+            "### {}: {}; {}\n\n{} draws, {:.0} s.\n",
+            sample.name,
+            sample.variant,
+            sample.tuning.description,
+            sample.draws,
+            sample.wall_time_s
         );
+        let _ = writeln!(w, "{}", sample_table(sample));
+    }
+
+    // The effort front.
+    let _ = writeln!(w, "## Tracking against effort over the gain\n");
+    let _ = writeln!(
+        w,
+        "Every controller at {} gains (c1 = c2 from 2.5 to 16 1/s with r from 1 to 1e-4 1/N^2, slowest first) on the first draws of the robustness sample: the mean RMS error after 5 s over every run (falls at pi/2) against the mean integral of u^2 of the runs that stayed up. Data in `front.json`.\n\n![tracking against effort](effort-front.png)\n",
+        FRONT_GAINS.len()
+    );
+    let _ = writeln!(
+        w,
+        "| controller | gain | fell | mean RMS error after 5 s, every run / rad [95 % CI] | mean integral u^2 / N^2 s |\n|---|---|---|---|---|"
+    );
+    for c in d.front {
         let _ = writeln!(
             w,
-            "| group | controller | fell | balanced [95 % CI] | mean RMS error after 5 s / rad [95 % CI] | `prnn-abc` better / other better (p) | longest raw command outside the bound / s |\n|---|---|---|---|---|---|---|"
+            "| `{}` | {} = {} | {} | {} [{}, {}] | {} |",
+            c.controller,
+            c.gain_name,
+            f(c.gain),
+            c.fell,
+            f(c.mean_rms_all),
+            f(c.mean_rms_all_ci[0]),
+            f(c.mean_rms_all_ci[1]),
+            f(c.mean_integral_u2)
         );
-        for c in &sample.controllers {
-            let _ = writeln!(
-                w,
-                "| {} | `{}` | {} | {:.1} % [{:.1}, {:.1}] | {} [{}, {}] | {} | {} |",
-                c.group,
-                c.controller,
-                c.fell,
-                100.0 * c.balanced_share,
-                100.0 * c.balanced_ci[0],
-                100.0 * c.balanced_ci[1],
-                f(c.mean_rms),
-                f(c.mean_rms_ci[0]),
-                f(c.mean_rms_ci[1]),
-                c.versus_prnn_abc
-                    .map(|p| format!(
-                        "{} / {} (p = {})",
-                        p.prnn_abc_better,
-                        p.other_better,
-                        f(p.p_value)
-                    ))
-                    .unwrap_or_else(|| "-".into()),
-                f(c.max_time_outside_bound)
-            );
+    }
+    let _ = writeln!(w);
+
+    // The delay sweep.
+    let _ = writeln!(w, "## Measurement delay from 1 to 50 ms\n");
+    let _ = writeln!(
+        w,
+        "The share of the first draws of the robustness sample balanced within 5 s (and the falls) with the measurement delayed by whole communication steps, at the defaults and at `prnn-abc`'s speed. Data in `delay.json`.\n"
+    );
+    for tune in ["defaults", "prnn-abc-speed"] {
+        let points: Vec<&DelayPoint> = d.delays.iter().filter(|p| p.tuning == tune).collect();
+        if points.is_empty() {
+            continue;
+        }
+        let _ = writeln!(w, "### {tune} ({} draws per delay)\n", points[0].draws);
+        let _ = write!(w, "| controller |");
+        for p in &points {
+            let _ = write!(w, " {} ms |", p.delay_ms);
+        }
+        let _ = writeln!(w, "\n|---|{}", "---|".repeat(points.len()));
+        for kind in ControllerKind::ALL {
+            let c = kind.name();
+            if !points[0].controllers.iter().any(|st| st.controller == c) {
+                continue;
+            }
+            let _ = write!(w, "| `{c}` |");
+            for p in &points {
+                match p.controllers.iter().find(|st| st.controller == c) {
+                    Some(st) => {
+                        let _ = write!(
+                            w,
+                            " {:.1} % ({} fell) |",
+                            100.0 * st.balanced_share,
+                            st.fell
+                        );
+                    }
+                    None => {
+                        let _ = write!(w, " - |");
+                    }
+                }
+            }
+            let _ = writeln!(w);
         }
         let _ = writeln!(w);
     }
@@ -2203,6 +2385,88 @@ fn plot_pareto(path: &Path, tuning: &Tuning) -> Result<()> {
             ))?
             .label("matched settling time")
             .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], BLACK));
+    }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .draw()?;
+    root.present()
+        .with_context(|| format!("writing {}", path.display()))?;
+    Ok(())
+}
+
+/// The effort front: each controller's mean RMS error after 5 s over every run (falls at the
+/// penalty) against its mean integral of u^2, one point per gain of [`FRONT_GAINS`].
+fn plot_front(path: &Path, front: &[ControllerStats]) -> Result<()> {
+    let root = BitMapBackend::new(path, (900, 650)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let ok: Vec<&ControllerStats> = front
+        .iter()
+        .filter(|p| p.mean_integral_u2 > 0.0 && p.mean_rms_all > 0.0)
+        .collect();
+    let bounds = |v: &mut dyn Iterator<Item = f64>| {
+        let (lo, hi) = v.fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), x| {
+            (l.min(x), h.max(x))
+        });
+        if lo.is_finite() {
+            (lo / 1.3, hi * 1.3)
+        } else {
+            (0.1, 10.0)
+        }
+    };
+    let (x0, x1) = bounds(&mut ok.iter().map(|p| p.mean_integral_u2));
+    let (y0, y1) = bounds(&mut ok.iter().map(|p| p.mean_rms_all));
+    let mut chart = ChartBuilder::on(&root)
+        .margin(10)
+        .x_label_area_size(40)
+        .y_label_area_size(70)
+        .caption(
+            "robustness sample: tracking against effort over each controller's gain",
+            ("sans-serif", 16),
+        )
+        .build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale())?;
+    chart
+        .configure_mesh()
+        .x_desc("mean integral of u^2 / N^2 s (runs that stayed up), log axis")
+        .y_desc("mean RMS error after 5 s / rad (falls at pi/2), log axis")
+        .x_label_formatter(&|v| fmt_num(*v))
+        .y_label_formatter(&|v| fmt_num(*v))
+        .draw()?;
+    for kind in ControllerKind::ALL {
+        let (color, dash, marker) = style_of(kind);
+        let mut pts: Vec<(f64, f64)> = ok
+            .iter()
+            .filter(|p| p.controller == kind.name())
+            .map(|p| (p.mean_integral_u2, p.mean_rms_all))
+            .collect();
+        if pts.is_empty() {
+            continue;
+        }
+        pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let style = color.stroke_width(2);
+        match dash {
+            Some((on, off)) => chart
+                .draw_series(DashedLineSeries::new(pts.clone(), on, off, style))?
+                .label(kind.name())
+                .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], style)),
+            None => chart
+                .draw_series(LineSeries::new(pts.clone(), style))?
+                .label(kind.name())
+                .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], style)),
+        };
+        match marker % 3 {
+            0 => chart.draw_series(pts.into_iter().map(|p| Circle::new(p, 4, color.filled())))?,
+            1 => chart.draw_series(
+                pts.into_iter()
+                    .map(|p| TriangleMarker::new(p, 5, color.filled())),
+            )?,
+            _ => chart.draw_series(
+                pts.into_iter()
+                    .map(|p| Cross::new(p, 5, color.stroke_width(2))),
+            )?,
+        };
     }
     chart
         .configure_series_labels()

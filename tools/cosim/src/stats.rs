@@ -31,6 +31,41 @@ pub fn bootstrap_mean_ci(values: &[f64], resamples: usize, seed: u64) -> (f64, f
     (at(0.025), at(0.975))
 }
 
+/// The median (the mean of the two middle values for an even count, as NumPy's; NaN for no
+/// values).
+pub fn median(values: &[f64]) -> f64 {
+    let mut v = values.to_vec();
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    match n {
+        0 => f64::NAN,
+        _ if n % 2 == 1 => v[n / 2],
+        _ => 0.5 * (v[n / 2 - 1] + v[n / 2]),
+    }
+}
+
+/// The 95 % percentile-bootstrap confidence interval of the median of `values`, resampled as
+/// [`bootstrap_mean_ci`] resamples. NaN for no values.
+pub fn bootstrap_median_ci(values: &[f64], resamples: usize, seed: u64) -> (f64, f64) {
+    let n = values.len();
+    if n == 0 || resamples == 0 {
+        return (f64::NAN, f64::NAN);
+    }
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut resample = vec![0.0; n];
+    let mut medians: Vec<f64> = (0..resamples)
+        .map(|_| {
+            for x in resample.iter_mut() {
+                *x = values[rng.gen_range(0..n)];
+            }
+            median(&resample)
+        })
+        .collect();
+    medians.sort_by(f64::total_cmp);
+    let at = |q: f64| medians[((q * resamples as f64).floor() as usize).min(resamples - 1)];
+    (at(0.025), at(0.975))
+}
+
 /// The 95 % Wilson score interval of a share of `k` successes in `n` trials (E. B. Wilson,
 /// *Probable inference, the law of succession, and statistical inference*, JASA 1927). NaN for
 /// no trials.
@@ -110,6 +145,27 @@ mod tests {
         assert!(lo < m && m < hi);
         assert!(
             ((hi - lo) / expected - 1.0).abs() < 0.1,
+            "{} vs {expected}",
+            hi - lo
+        );
+    }
+
+    #[test]
+    fn the_median_interval_has_the_asymptotic_width() {
+        assert_eq!(median(&[3.0, 1.0, 2.0]), 2.0);
+        assert_eq!(median(&[4.0, 1.0, 3.0, 2.0]), 2.5);
+        assert!(median(&[]).is_nan());
+        // Standard normal: the median's sd is sqrt(pi / 2) / sqrt(n) (1 / (2 f(0) sqrt(n))).
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let values: Vec<f64> = (0..2001)
+            .map(|_| rng.sample::<f64, _>(rand_distr::StandardNormal))
+            .collect();
+        let (lo, hi) = bootstrap_median_ci(&values, 2000, 11);
+        let m = median(&values);
+        let expected = 2.0 * 1.96 * (std::f64::consts::PI / 2.0).sqrt() / 2001f64.sqrt();
+        assert!(lo < m && m < hi);
+        assert!(
+            ((hi - lo) / expected - 1.0).abs() < 0.2,
             "{} vs {expected}",
             hi - lo
         );

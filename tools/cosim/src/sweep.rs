@@ -14,7 +14,18 @@
 //! controller = ["prnn-abc", "exact-qp"]
 //! plant = "analytic"    # analytic or rapier
 //! x1 = { min = -0.5, max = 0.5 }
+//!
+//! [tuning.lqr]          # optional: fixed values for one controller's runs only
+//! lqr_r = 0.949
+//! [tuning.prnn-abc]
+//! c1 = 3.0
+//! c2 = 3.0
 //! ```
+//!
+//! A `[tuning.<controller>]` table replaces, in that controller's runs only, the values of the
+//! parameters it names (numbers, not `controller` or `plant`), after the draw: the drawn values
+//! of every other parameter are the same as without it, so controllers tuned to different gains
+//! still meet the same draws. `runs.csv` shows the values each run used.
 //!
 //! The parameters, in the order of the columns of `runs.csv`, with their defaults:
 //! `controller` (`prnn-abc`, see [`crate::controllers`]), `plant` (`analytic`), `x1` (0.2 rad),
@@ -145,6 +156,9 @@ pub struct Sweep {
     pub sample: Option<(usize, u64)>,
     /// One axis per parameter, in [`PARAMETERS`] order.
     pub axes: Vec<Axis>,
+    /// Per controller name: the parameters (index in [`PARAMETERS`], value) its runs take
+    /// instead of the axes' (the `[tuning.<controller>]` tables).
+    pub tuning: BTreeMap<String, Vec<(usize, f64)>>,
 }
 
 #[derive(Deserialize)]
@@ -156,6 +170,8 @@ struct SweepFile {
     seed: Option<u64>,
     #[serde(default)]
     parameters: BTreeMap<String, toml::Value>,
+    #[serde(default)]
+    tuning: BTreeMap<String, BTreeMap<String, toml::Value>>,
 }
 
 fn run_value(key: &str, v: &toml::Value) -> Result<RunValue> {
@@ -229,10 +245,33 @@ impl Sweep {
             };
             axes.push(axis);
         }
+        let mut tuning = BTreeMap::new();
+        for (name, table) in &f.tuning {
+            let kind: ControllerKind = name
+                .parse()
+                .with_context(|| format!("tuning.{name}: not a controller"))?;
+            let mut set = Vec::new();
+            for (key, v) in table {
+                let index = PARAMETERS
+                    .iter()
+                    .position(|(k, d)| k == key && matches!(d, Value::Num(_)))
+                    .with_context(|| {
+                        format!("tuning.{name}.{key}: not a numeric parameter of a run")
+                    })?;
+                match run_value(key, v)
+                    .with_context(|| format!("tuning.{name}.{key}: expected a finite number"))?
+                {
+                    RunValue::Num(x) => set.push((index, x)),
+                    RunValue::Text(_) => bail!("tuning.{name}.{key}: expected a number"),
+                }
+            }
+            tuning.insert(kind.name().to_string(), set);
+        }
         let sweep = Self {
             description: f.description,
             sample,
             axes,
+            tuning,
         };
         // Every name in the controller and plant lists is checked now, not when its run comes.
         for (k, key) in [(0, "controller"), (1, "plant")] {
@@ -253,6 +292,17 @@ impl Sweep {
                 };
                 parsed.with_context(|| format!("parameters.{key}"))?;
             }
+        }
+        let listed: Vec<String> = match &sweep.axes[0] {
+            Axis::List(v) => v.iter().map(|x| x.to_string()).collect(),
+            Axis::Fixed(v) => vec![v.to_string()],
+            Axis::Range(..) => Vec::new(),
+        };
+        for name in sweep.tuning.keys() {
+            ensure!(
+                listed.iter().any(|c| c == name),
+                "tuning.{name}: the controller is not in parameters.controller"
+            );
         }
         // Every run must make a valid scenario; check the grid's or the sample's first few.
         for i in 0..sweep.len().min(64) {
@@ -301,8 +351,20 @@ impl Sweep {
         self.len() == 0
     }
 
-    /// The parameter values of run `i`, in [`PARAMETERS`] order.
+    /// The parameter values of run `i`, in [`PARAMETERS`] order (with its controller's
+    /// `[tuning]` values).
     pub fn values(&self, i: usize) -> Vec<RunValue> {
+        let mut values = self.drawn_values(i);
+        if let Some(set) = self.tuning.get(&values[0].to_string()) {
+            for &(k, x) in set {
+                values[k] = RunValue::Num(x);
+            }
+        }
+        values
+    }
+
+    /// The values of run `i` from the axes alone.
+    fn drawn_values(&self, i: usize) -> Vec<RunValue> {
         match self.sample {
             None => {
                 let mut rest = i;
