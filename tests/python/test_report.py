@@ -171,19 +171,25 @@ def test_every_measured_number_of_the_prose_is_cited(report):
             assert number in cited, f"{number} in: {paragraph[:120]}..."
 
 
-def rows(sample):
-    with open(REPORT / "robustness" / sample / "runs.csv") as f:
+# The statistics are checked on the quick report and on the shipped full one (docs/report), whose
+# samples are large enough for the bootstrap comparison with SciPy.
+FOLDERS = [REPORT, ROOT / "docs" / "report"]
+
+
+def rows(sample, folder=REPORT):
+    with open(folder / "robustness" / sample / "runs.csv") as f:
         return list(csv.DictReader(f))
 
 
 FALL_PENALTY = math.pi / 2  # rad: a fallen run's error in the means over every run
 
 
-def test_paired_counts_and_intervals_from_the_raw_rows():
-    summary = json.loads((REPORT / "robustness.json").read_text())
+@pytest.mark.parametrize("folder", FOLDERS, ids=["quick", "docs"])
+def test_paired_counts_and_intervals_from_the_raw_rows(folder):
+    summary = json.loads((folder / "robustness.json").read_text())
     assert {s["tuning"]["name"] for s in summary} == {"defaults", "prnn-abc-speed", "lqr-speed"}
     for sample in summary:
-        runs = rows(sample["name"])
+        runs = rows(sample["name"], folder)
         by = {}
         # A sample's runs come in draws of one run per controller, in run-id order.
         controllers = [c["controller"] for c in sample["controllers"]]
@@ -238,11 +244,12 @@ def test_paired_counts_and_intervals_from_the_raw_rows():
                 assert abs(hi - ref_ci.high) <= 0.25 * width, (c["controller"], hi, ref_ci)
 
 
-def test_matched_samples_run_at_the_matched_gains():
+@pytest.mark.parametrize("folder", FOLDERS, ids=["quick", "docs"])
+def test_matched_samples_run_at_the_matched_gains(folder):
     """Each matched sample's runs use the gain its tuning found, and at least one controller's
     gain differs from the default (a matched sample at the default gains fails here)."""
-    tuning = json.loads((REPORT / "tuning.json").read_text())
-    summary = json.loads((REPORT / "robustness.json").read_text())
+    tuning = json.loads((folder / "tuning.json").read_text())
+    summary = json.loads((folder / "robustness.json").read_text())
     found = {"prnn-abc-speed": {p["controller"]: p for p in tuning["matched"]},
              "lqr-speed": {p["controller"]: p for p in tuning["matched_fast"]}}
     for target, key in [("prnn-abc-speed", "target_settling_time"),
@@ -254,11 +261,11 @@ def test_matched_samples_run_at_the_matched_gains():
         for c in sample["controllers"]:
             column = "lqr_r" if c["gain_name"] == "r" else "c1"
             default = 0.01 if column == "lqr_r" else 5.0
-            gains = {float(r[column]) for r in rows(sample["name"])
+            gains = {float(r[column]) for r in rows(sample["name"], folder)
                      if r["controller"] == c["controller"]}
             assert gains == {c["gain"]}, (sample["name"], c["controller"], gains)
             if column == "c1":
-                assert {float(r["c2"]) for r in rows(sample["name"])
+                assert {float(r["c2"]) for r in rows(sample["name"], folder)
                         if r["controller"] == c["controller"]} == {c["gain"]}
             if name == "defaults":
                 assert c["gain"] == default, c

@@ -677,12 +677,24 @@ pub fn run(options: &Options) -> Result<PathBuf> {
     let delay_draws = if quick { QUICK_DRAWS } else { DELAY_DRAWS };
     let mut delays = Vec::new();
     for (tune, gains) in tunings.iter().take(2) {
+        let gains: Vec<(ControllerKind, f64)> = gains.clone().unwrap_or_else(|| {
+            ControllerKind::ALL
+                .iter()
+                .map(|&k| (k, default_gain(k)))
+                .collect()
+        });
         for steps in DELAY_STEPS {
+            // Beyond MPC_DELAY_LIMIT the MPCs' interior-point solves take seconds per run.
+            let kept: Vec<(ControllerKind, f64)> = gains
+                .iter()
+                .copied()
+                .filter(|(k, _)| steps <= MPC_DELAY_LIMIT || !is_mpc(*k))
+                .collect();
             let text = variant_text(
                 &base,
                 &format!("delay = {steps}\n"),
                 Some(delay_draws),
-                gains.as_deref(),
+                Some(&kept),
             )?;
             eprintln!("  {} ms of delay, {}", steps, tune.name);
             let (sw, outcomes) = run_sweep_text(&text, &fmu)?;
@@ -890,6 +902,23 @@ const FRONT_GAINS: [(f64, f64); 5] = [
 const FRONT_DRAWS: usize = 200;
 /// Draws of each point of the delay sweep.
 const DELAY_DRAWS: usize = 200;
+/// The longest delay of the sweep, in steps, at which the MPCs run: beyond it their
+/// interior-point solver takes seconds per run (`mpc-dob` at 50 ms: 8 s per 10 s run).
+const MPC_DELAY_LIMIT: u32 = 20;
+
+fn is_mpc(kind: ControllerKind) -> bool {
+    matches!(kind, ControllerKind::Mpc | ControllerKind::MpcDob)
+}
+
+/// `kind`'s default gain: r = 0.01 1/N^2 or c1 = c2 = 5 1/s.
+fn default_gain(kind: ControllerKind) -> f64 {
+    if tuned_by_r(kind) {
+        crate::linear::Weights::default().r
+    } else {
+        prnn_abc::ControllerParams::default().c1
+    }
+}
+
 /// The delays of the delay sweep in communication steps of 1 ms.
 const DELAY_STEPS: [u32; 6] = [1, 2, 5, 10, 20, 50];
 
@@ -1042,7 +1071,7 @@ fn ranking(d: &Data, cites: &mut Cites, sample: &str) -> String {
     let fell = cites.int(ours.fell, r, stats_path(sample, "prnn-abc", "fell"));
     let _ = write!(
         s,
-        "`prnn-abc` has a mean RMS error after 5 s of {om} over every run ({fell} falls), the {} lowest of {}",
+        "`prnn-abc` has a mean RMS error after 5 s of {om} over every run ({fell} falls), ranked {} of {}",
         ordinal(place),
         ranked.len()
     );
@@ -1689,7 +1718,7 @@ fn write_markdown(
     let _ = writeln!(w, "## Measurement delay from 1 to 50 ms\n");
     let _ = writeln!(
         w,
-        "The share of the first draws of the robustness sample balanced within 5 s (and the falls) with the measurement delayed by whole communication steps, at the defaults and at `prnn-abc`'s speed. Data in `delay.json`.\n"
+        "The share of the first draws of the robustness sample balanced within 5 s (and the falls) with the measurement delayed by whole communication steps, at the defaults and at `prnn-abc`'s speed. The MPCs run up to {MPC_DELAY_LIMIT} ms only: beyond, their interior-point solver takes seconds per run. Data in `delay.json`.\n"
     );
     for tune in ["defaults", "prnn-abc-speed"] {
         let points: Vec<&DelayPoint> = d.delays.iter().filter(|p| p.tuning == tune).collect();
