@@ -8,7 +8,7 @@
 //! `a = g theta2 / (4/3 - theta1)` in 1/s^2 and `b = theta3 / (4/3 - theta1)` in rad/(s^2 N).
 
 use nalgebra::{Matrix2, RowVector2, Vector2};
-use prnn_abc::model::ModelParams;
+use prnn_abc::model::{ModelParams, Theta};
 
 /// `x1'' = a x1 + b u`: the pole subsystem linearised at the upright.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -22,11 +22,17 @@ pub struct PoleLinearisation {
 impl PoleLinearisation {
     /// The linearisation of the analytic model with parameters `p`.
     pub fn of(p: &ModelParams) -> Self {
-        let th = p.theta();
-        let den = 4.0 / 3.0 - th[0];
+        Self::of_theta(&p.theta(), p.g)
+    }
+
+    /// The linearisation of the model with regression parameters `theta` (eq. 36; estimated
+    /// ones, e.g.) and gravity `g` in m/s^2: the same bits as [`PoleLinearisation::of`] for
+    /// `theta = p.theta()`, `g = p.g`.
+    pub fn of_theta(theta: &Theta, g: f64) -> Self {
+        let den = 4.0 / 3.0 - theta[0];
         Self {
-            a: p.g * th[1] / den,
-            b: th[2] / den,
+            a: g * theta[1] / den,
+            b: theta[2] / den,
         }
     }
 

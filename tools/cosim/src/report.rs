@@ -1298,6 +1298,7 @@ fn write_markdown(
             ControllerKind::PrnnAbcDisturbanceRls => "the FMU with the disturbance RLS (`rls_mode = 3`): d-hat and theta2, theta3 in one RLS (beyond the paper)",
             ControllerKind::PrnnAbcRobust => "the FMU, robust RLS (`rls_mode = 2`: theta1 fixed, box projection, bounded covariance), no d-hat",
             ControllerKind::PrnnAbcPaperRls => "the FMU, the paper's RLS (`rls_mode = 1`, eq. 36-40 as corrected by ERRATA 14-16), no d-hat",
+            ControllerKind::LqrAdaptive => "certainty-equivalence `lqr-dob`: K and the feedforward redesigned (DARE) on the informed estimator's theta-hat whenever it moves by more than 0.1 %, with its d-hat (the estimates of `prnn-abc`, computed in the master)",
         };
         let cost = d
             .costs
@@ -1739,6 +1740,9 @@ fn style_of(kind: ControllerKind) -> (RGBColor, Option<(u32, u32)>, usize) {
         .iter()
         .position(|&k| k == kind)
         .unwrap_or(0);
+    if let ControllerKind::LqrAdaptive = kind {
+        return (RGBColor(255, 187, 120), Some((12, 3)), i);
+    }
     const COLORS: [RGBColor; 12] = [
         RGBColor(31, 119, 180),
         RGBColor(255, 127, 14),

@@ -3,7 +3,11 @@
 
 use nalgebra::{Matrix2, Vector2};
 use prnn_abc::model::ModelParams;
-use prnn_cosim::controllers::{BaselineSettings, ControllerKind, Mpc, MpcPath, MpcSettings};
+use prnn_abc::plant::Plant;
+use prnn_cosim::controllers::{
+    Adaptation, BaselineSettings, Command, ControlLaw, ControllerKind, Knowledge, Lqr, LqrAdaptive,
+    Measurement, Mpc, MpcPath, MpcSettings,
+};
 use prnn_cosim::evaluate::evaluate;
 use prnn_cosim::linear::{dare, PoleLinearisation, Weights};
 use prnn_cosim::scenario::{PlantKind, Scenario};
@@ -100,6 +104,7 @@ fn every_baseline_balances_the_regulation_scenarios_on_the_analytic_plant() {
             ControllerKind::SaturatedBackstepping,
             ControllerKind::Lqr,
             ControllerKind::Mpc,
+            ControllerKind::LqrAdaptive,
         ] {
             let mut max_raw: f64 = 0.0;
             let o = evaluate(kind, None, &sc, PlantKind::Analytic, false, &mut |s| {
@@ -309,4 +314,195 @@ fn the_disturbance_observer_removes_the_offset_of_every_baseline() {
             "{plain} {a:?} {dob} {b:?}"
         );
     }
+}
+
+/// One run of `law` on `scenario`'s analytic plant, as [`evaluate`] runs it (no sensor): the
+/// command at every communication point, with `after` called after every advance.
+fn drive<L: ControlLaw>(
+    law: &mut L,
+    sc: &Scenario,
+    after: &mut dyn FnMut(&L, f64),
+) -> Vec<Command> {
+    let mut plant = prnn_cosim::run::analytic_plant(sc);
+    let h = sc.step_size;
+    let mut commands = Vec::new();
+    for k in 0..=sc.steps() {
+        let t = k as f64 * h;
+        let m = Measurement {
+            t,
+            state: plant.state(),
+            x2_dot: 0.0,
+            reference: sc.reference.at(t),
+        };
+        let c = law.control(&m).unwrap();
+        commands.push(c);
+        if k == sc.steps() {
+            break;
+        }
+        plant.set_force(c.u);
+        plant.set_disturbance(sc.disturbance.at(t));
+        law.applied(c.u);
+        plant.step(h);
+        law.advance(t, h).unwrap();
+        after(law, t + h);
+    }
+    commands
+}
+
+/// `scenario(file)` with the controller's model `m_c`, `m`, `l` (the plant keeps its own, the
+/// defaults 1 kg, 0.1 kg, 0.5 m), as the sweeps set them with `model_error_*`.
+fn with_model(file: &str, m_c: f64, m: f64, l: f64) -> Scenario {
+    let mut sc = scenario(file);
+    for (k, v) in [("m_c", m_c), ("m", m), ("l", l)] {
+        sc.controller
+            .insert(k.into(), prnn_cosim::scenario::StartValue::Real(v));
+    }
+    sc
+}
+
+fn bits(c: &[Command]) -> Vec<(u64, u64)> {
+    c.iter()
+        .map(|c| (c.u.to_bits(), c.u_raw.to_bits()))
+        .collect()
+}
+
+#[test]
+fn lqr_adaptive_is_a_parameter_adaptation_controller_with_d_hat() {
+    let kind: ControllerKind = "lqr-adaptive".parse().unwrap();
+    assert_eq!(kind, ControllerKind::LqrAdaptive);
+    assert_eq!(kind.knowledge(), Knowledge::ParameterAdaptation);
+    assert!(kind.estimates_disturbance());
+    assert_eq!(kind.rls_mode(), None);
+    assert_eq!(ControllerKind::ALL.last(), Some(&kind));
+}
+
+#[test]
+fn lqr_adaptive_with_its_estimates_frozen_is_lqr_dob_to_the_bit() {
+    // A step disturbance on a model with l 40 % long: d-hat works, and theta-hat would move.
+    let sc = with_model("step-disturbance.toml", 1.0, 0.1, 0.7);
+    let s = BaselineSettings::of(&sc).unwrap();
+    let (w, h) = (sc.lqr_weights, sc.step_size);
+    let mut frozen = LqrAdaptive::new(s, w, h, Adaptation::Frozen);
+    let a = drive(&mut frozen, &sc, &mut |_, _| {});
+    let b = drive(&mut Lqr::new(s, w, h, true), &sc, &mut |_, _| {});
+    assert_eq!(a.len(), b.len());
+    assert!(a.iter().any(|c| c.u != a[0].u), "the force never changed");
+    assert_eq!(bits(&a), bits(&b));
+    assert_eq!(frozen.designs(), 1);
+    assert_eq!(frozen.theta(), s.model.theta());
+    // Through the master: before the estimator has data (the first two points) lqr-adaptive's
+    // commands are lqr-dob's, and after it they are the informed law's.
+    let mut through = [Vec::new(), Vec::new()];
+    for (i, kind) in [ControllerKind::LqrAdaptive, ControllerKind::LqrDob]
+        .into_iter()
+        .enumerate()
+    {
+        evaluate(kind, None, &sc, PlantKind::Analytic, false, &mut |x| {
+            through[i].push(x.command)
+        })
+        .unwrap();
+    }
+    assert_eq!(bits(&through[0][..2]), bits(&through[1][..2]));
+    assert_eq!(bits(&through[1]), bits(&b));
+    let mut informed = LqrAdaptive::new(s, w, h, Adaptation::Informed);
+    assert_eq!(
+        bits(&through[0]),
+        bits(&drive(&mut informed, &sc, &mut |_, _| {}))
+    );
+    assert_ne!(bits(&through[0]), bits(&b));
+    // The exact model without a disturbance: the informed estimates stay within the redesign
+    // threshold, so the law keeps lqr-dob's design; only d-hat (the informed mode's, which moves
+    // with the identification filter's) differs, by little.
+    let sc = scenario("regulation-0.2.toml");
+    let s = BaselineSettings::of(&sc).unwrap();
+    let mut law = LqrAdaptive::new(s, w, h, Adaptation::Informed);
+    let a = drive(&mut law, &sc, &mut |_, _| {});
+    let b = drive(&mut Lqr::new(s, w, h, true), &sc, &mut |_, _| {});
+    assert_eq!(law.designs(), 1);
+    assert_eq!(law.gain(), Lqr::new(s, w, h, true).gain());
+    let worst = a
+        .iter()
+        .zip(&b)
+        .map(|(x, y)| (x.u - y.u).abs())
+        .fold(0.0, f64::max);
+    assert!(worst < 1e-4, "{worst} N");
+}
+
+#[test]
+fn lqr_adaptive_identifies_the_model_and_its_gain_approaches_the_true_design() {
+    // adaptation.toml (sine reference, d = 0.1 sin 2t, 4 N) with the controller's l 40 % long.
+    let sc = with_model("adaptation.toml", 1.0, 0.1, 0.7);
+    let s = BaselineSettings::of(&sc).unwrap();
+    let (w, h) = (sc.lqr_weights, sc.step_size);
+    let truth = sc.plant.params.model();
+    assert_eq!(truth, ModelParams::default());
+    // The LQR designed on the true model, as lqr on the exact model would have it.
+    let k_true = dare(&PoleLinearisation::of(&truth).discretise(h), &w).1;
+    let mut law = LqrAdaptive::new(s, w, h, Adaptation::Informed);
+    let k_start = law.gain();
+    let theta_start = law.theta();
+    drive(&mut law, &sc, &mut |_, _| {});
+    let theta_end = law.theta();
+    for i in [1, 2] {
+        let (start, end) = (
+            (theta_start[i] - truth.theta()[i]).abs(),
+            (theta_end[i] - truth.theta()[i]).abs(),
+        );
+        assert!(end < 0.1 * start, "theta{}: {start} -> {end}", i + 1);
+    }
+    let (start, end) = ((k_start - k_true).norm(), (law.gain() - k_true).norm());
+    assert!(
+        end < 0.25 * start,
+        "|K - K_true|: {start} -> {end} ({} vs {k_true})",
+        law.gain()
+    );
+    // And it tracks better than lqr-dob, which keeps the wrong model, at the same weights (its
+    // d-hat is the informed mode's too, which alone already lowers the error on this sine
+    // disturbance with the exact model).
+    let run = |kind| evaluate(kind, None, &sc, PlantKind::Analytic, false, &mut |_| {}).unwrap();
+    let (a, b) = (
+        run(ControllerKind::LqrAdaptive),
+        run(ControllerKind::LqrDob),
+    );
+    assert!(!a.fell && !b.fell);
+    assert!(
+        a.rms_error_after_5s < b.rms_error_after_5s,
+        "lqr-adaptive {a:?} lqr-dob {b:?}"
+    );
+}
+
+#[test]
+fn lqr_adaptive_redesigns_when_its_estimates_move_and_only_then() {
+    let sc = with_model("adaptation.toml", 1.0, 0.1, 0.7);
+    let s = BaselineSettings::of(&sc).unwrap();
+    let (w, h) = (sc.lqr_weights, sc.step_size);
+    let mut law = LqrAdaptive::new(s, w, h, Adaptation::Informed);
+    let (mut designed, mut gain, mut designs) = (law.designed_theta(), law.gain(), law.designs());
+    let (mut redesigns, mut kept, mut moved_but_kept) = (0, 0, 0);
+    drive(&mut law, &sc, &mut |law, t| {
+        let theta = law.theta();
+        let moved = (0..3).any(|i| (theta[i] - designed[i]).abs() > 1e-3 * designed[i].abs());
+        if moved {
+            redesigns += 1;
+            assert_eq!(law.designs(), designs + 1, "t = {t}");
+            assert_eq!(law.designed_theta(), theta, "t = {t}");
+            // The new gain is the LQR of the current estimates.
+            let lin = PoleLinearisation::of_theta(&theta, s.model.g);
+            assert_eq!(law.gain(), dare(&lin.discretise(h), &w).1, "t = {t}");
+            assert_eq!(law.linearisation(), lin, "t = {t}");
+        } else {
+            kept += 1;
+            if theta != designed {
+                moved_but_kept += 1;
+            }
+            assert_eq!(law.designs(), designs, "t = {t}");
+            assert_eq!(law.designed_theta(), designed, "t = {t}");
+            assert_eq!(law.gain(), gain, "t = {t}");
+        }
+        (designed, gain, designs) = (law.designed_theta(), law.gain(), law.designs());
+    });
+    // The estimates move for most of the run, but by more than 0.1 % only now and then.
+    assert!(redesigns >= 10, "{redesigns} redesigns");
+    assert!(redesigns * 20 < kept, "{redesigns} redesigns, {kept} kept");
+    assert!(moved_but_kept > kept / 2, "{moved_but_kept} of {kept}");
 }
