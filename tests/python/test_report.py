@@ -104,7 +104,7 @@ def report():
 
 CONTROLLERS = ["prnn-abc-no-rls", "exact-qp", "saturated-backstepping", "lqr", "mpc",
                "prnn-abc-dob", "exact-qp-dob", "lqr-dob", "mpc-dob", "prnn-abc",
-               "prnn-abc-disturbance-rls", "prnn-abc-robust", "prnn-abc-paper-rls"]
+               "prnn-abc-disturbance-rls", "prnn-abc-robust", "prnn-abc-paper-rls", "lqr-adaptive"]
 
 
 def test_every_section_file_and_row_is_there(report):

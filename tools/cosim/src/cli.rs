@@ -60,8 +60,8 @@ pub enum UserCommand {
         log: bool,
         /// Run this controller of the master instead of the FMU as the scenario sets it:
         /// prnn-abc-no-rls, exact-qp, saturated-backstepping, lqr, mpc, prnn-abc-dob,
-        /// exact-qp-dob, lqr-dob, mpc-dob, prnn-abc, prnn-abc-disturbance-rls, prnn-abc-robust or
-        /// prnn-abc-paper-rls (a CSV per plant with time, u, u_raw, x1d, d and
+        /// exact-qp-dob, lqr-dob, mpc-dob, prnn-abc, prnn-abc-disturbance-rls, prnn-abc-robust,
+        /// prnn-abc-paper-rls or lqr-adaptive (a CSV per plant with time, u, u_raw, x1d, d and
         /// the plant's state, and the run's metrics printed; no PNG).
         #[arg(long)]
         controller: Option<crate::controllers::ControllerKind>,

@@ -1261,6 +1261,65 @@ fn headline(d: &Data, cites: &mut Cites) -> String {
         let _ = writeln!(s);
         let _ = writeln!(s);
     }
+    // The law against the estimates: the LQR redesigned on prnn-abc's estimates, at equal speed.
+    for sample in ["nominal-prnn-abc-speed", "nominal-lqr-speed"] {
+        let (Some(ad), Some(dob)) = (
+            d.stats(sample, "lqr-adaptive"),
+            d.stats(sample, "lqr-dob"),
+        ) else {
+            continue;
+        };
+        let Some(p) = ad.versus_prnn_abc else { continue };
+        let speed = if sample == "nominal-prnn-abc-speed" {
+            "`prnn-abc`'s speed"
+        } else {
+            "the LQR's speed"
+        };
+        let am = cites.num(
+            ad.mean_rms_all,
+            r,
+            stats_path(sample, "lqr-adaptive", "mean_rms_all"),
+        );
+        let dm = cites.num(
+            dob.mean_rms_all,
+            r,
+            stats_path(sample, "lqr-dob", "mean_rms_all"),
+        );
+        let om = cites.num(
+            d.stats(sample, "prnn-abc").map_or(f64::NAN, |x| x.mean_rms_all),
+            r,
+            stats_path(sample, "prnn-abc", "mean_rms_all"),
+        );
+        let ratio = cites.num(
+            p.median_ratio,
+            r,
+            stats_path(sample, "lqr-adaptive", "versus_prnn_abc/median_ratio"),
+        );
+        let lo = cites.num(
+            p.median_ratio_ci[0],
+            r,
+            stats_path(sample, "lqr-adaptive", "versus_prnn_abc/median_ratio_ci/0"),
+        );
+        let hi = cites.num(
+            p.median_ratio_ci[1],
+            r,
+            stats_path(sample, "lqr-adaptive", "versus_prnn_abc/median_ratio_ci/1"),
+        );
+        let a = cites.int(
+            p.prnn_abc_better,
+            r,
+            stats_path(sample, "lqr-adaptive", "versus_prnn_abc/prnn_abc_better"),
+        );
+        let b = cites.int(
+            p.other_better,
+            r,
+            stats_path(sample, "lqr-adaptive", "versus_prnn_abc/other_better"),
+        );
+        let _ = writeln!(
+            s,
+            "**The law on the same estimates, at {speed}.** `lqr-adaptive`, the LQR redesigned from `prnn-abc`'s estimated parameters with `prnn-abc`'s disturbance estimate (the same estimator, run by the master), has a mean error over every run of {am} rad, against {om} rad for `prnn-abc` and {dm} rad for `lqr-dob` (the LQR with the disturbance observer alone): the median ratio of its error to `prnn-abc`'s is {ratio} [{lo}, {hi}], `prnn-abc` lower on {a} draws and `lqr-adaptive` on {b}. Against `lqr-dob` this measures the estimator (the parameters and its disturbance estimate, which is not the observer's); against `prnn-abc`, the law.\n"
+        );
+    }
     // Matched tuning: effort.
     if let Some(ours) = d.matched("prnn-abc") {
         let target = cites.num(

@@ -45,7 +45,11 @@ pub const VARIANTS: [(&str, &str, &str); 3] = [
 pub fn tuned_by_r(kind: ControllerKind) -> bool {
     matches!(
         kind,
-        ControllerKind::Lqr | ControllerKind::Mpc | ControllerKind::LqrDob | ControllerKind::MpcDob
+        ControllerKind::Lqr
+            | ControllerKind::Mpc
+            | ControllerKind::LqrDob
+            | ControllerKind::MpcDob
+            | ControllerKind::LqrAdaptive
     )
 }
 
