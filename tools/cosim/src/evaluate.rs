@@ -186,7 +186,8 @@ pub fn evaluate_pair(
 }
 
 /// The plant of a [`Trial`]: the analytic plant by value, so that two trials can step theirs
-/// together, any other behind the [`Plant`] interface.
+/// together, any other (also the analytic plant with unmodelled dynamics) behind the [`Plant`]
+/// interface.
 enum TrialPlant {
     /// The analytic model (RK4).
     Analytic(AnalyticPlant),
@@ -195,11 +196,15 @@ enum TrialPlant {
 }
 
 impl TrialPlant {
-    fn new(scenario: &Scenario, kind: PlantKind) -> Self {
-        match kind {
-            PlantKind::Analytic => Self::Analytic(analytic_plant(scenario)),
-            PlantKind::Rapier => Self::Other(make_plant(scenario, kind)),
-        }
+    /// The plant of `kind` for `scenario` ([`make_plant`]); the analytic plant by value unless it
+    /// has unmodelled dynamics ([`crate::unmodelled::UnmodelledPlant`], stepped on its own).
+    fn new(scenario: &Scenario, kind: PlantKind) -> Result<Self> {
+        Ok(match kind {
+            PlantKind::Analytic if !scenario.plant.has_unmodelled_dynamics() => {
+                Self::Analytic(analytic_plant(scenario))
+            }
+            _ => Self::Other(make_plant(scenario, kind)?),
+        })
     }
 
     fn get(&self) -> &dyn Plant {
@@ -249,7 +254,7 @@ impl<'a> Trial<'a> {
         plant: PlantKind,
         stop_on_fall: bool,
     ) -> Result<Self> {
-        let plant = TrialPlant::new(scenario, plant);
+        let plant = TrialPlant::new(scenario, plant)?;
         let h = scenario.step_size;
         // The measured acceleration costs a model evaluation per period; only an estimator with
         // `acceleration_source = 1` reads it (the FMU's, a baseline's disturbance observer),

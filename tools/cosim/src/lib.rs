@@ -25,3 +25,4 @@ pub mod scenario;
 pub mod ssp;
 pub mod stats;
 pub mod sweep;
+pub mod unmodelled;

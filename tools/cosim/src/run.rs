@@ -4,11 +4,13 @@
 //! When the controller's start values (the scenario's, then the overrides) set
 //! `force_source = input` and the FMU has an input `u_applied`, the master sets `u_applied` at
 //! every communication point to the force it held on the plant over the step that just ended
-//! ([`crate::master::ControllerPorts::u_applied`]); otherwise it never sets it.
+//! ([`crate::master::ControllerPorts::u_applied`]); otherwise it never sets it. With an actuator
+//! lag ([`crate::unmodelled`]) that is the command, not the lagged force on the cart.
 
 use crate::fmi_import::Fmu;
 use crate::master::{run_closed_loop, set_controller_inputs, ControllerPorts, Experiment};
 use crate::scenario::{is_force_source_input_text, PlantKind, Scenario};
+use crate::unmodelled::UnmodelledPlant;
 use anyhow::{Context, Result};
 use plant_rapier::RapierCartPole;
 use prnn_abc::model::CartPoleState;
@@ -62,24 +64,46 @@ impl RunResult {
     }
 }
 
-/// The plant of `kind` for `scenario`.
-pub fn make_plant(scenario: &Scenario, kind: PlantKind) -> Box<dyn Plant> {
-    match kind {
+/// The plant of `kind` for `scenario`: for the analytic plant [`AnalyticPlant`] itself
+/// ([`analytic_plant`]) unless the scenario has an actuator lag or a Coulomb friction, then
+/// [`UnmodelledPlant`]. Fails for the rapier plant with unmodelled dynamics, which it does not
+/// have.
+pub fn make_plant(scenario: &Scenario, kind: PlantKind) -> Result<Box<dyn Plant>> {
+    let spec = &scenario.plant;
+    spec.check_unmodelled_supported(kind, "the rapier plant")?;
+    Ok(match kind {
+        PlantKind::Analytic if spec.has_unmodelled_dynamics() => {
+            Box::new(unmodelled_plant(scenario))
+        }
         PlantKind::Analytic => Box::new(analytic_plant(scenario)),
         PlantKind::Rapier => Box::new(RapierCartPole::new(
-            scenario.plant.params.model(),
+            spec.params.model(),
             initial_state(scenario),
-            scenario.plant.rapier.settings(),
+            spec.rapier.settings(),
         )),
-    }
+    })
 }
 
-/// The analytic plant of `scenario` (its model, initial state and RK4 substeps).
+/// The analytic plant of `scenario` (its model, initial state and RK4 substeps) without its
+/// unmodelled dynamics (`plant.actuator_lag`, `plant.cart_friction`): [`make_plant`] adds them,
+/// and callers check [`crate::scenario::PlantSpec::has_unmodelled_dynamics`] before using this.
 pub fn analytic_plant(scenario: &Scenario) -> AnalyticPlant {
     AnalyticPlant::new(
         scenario.plant.params.model(),
         initial_state(scenario),
         scenario.plant.analytic_substeps,
+    )
+}
+
+/// The analytic plant of `scenario` with its actuator lag and Coulomb friction (both may be 0).
+pub fn unmodelled_plant(scenario: &Scenario) -> UnmodelledPlant {
+    let spec = &scenario.plant;
+    UnmodelledPlant::new(
+        spec.params.model(),
+        initial_state(scenario),
+        spec.analytic_substeps,
+        spec.actuator_lag,
+        spec.cart_friction,
     )
 }
 
@@ -104,7 +128,7 @@ pub fn run_scenario(
     overrides: &[(String, String)],
     echo_log: bool,
 ) -> Result<RunResult> {
-    let mut plant = make_plant(scenario, kind);
+    let mut plant = make_plant(scenario, kind)?;
     run_with_plant(
         fmu,
         scenario,
@@ -123,7 +147,8 @@ pub fn run_scenario(
 /// `substeps`, `rail_limits`, `rail_min`, `rail_max`, `cart_friction`, `joint_damping` of
 /// CartPoleRapier: `plant.rapier`) are its start values. The coupling is the built-in loop's:
 /// at each communication point the plant's outputs go to the controller, the controller's `u`
-/// at the same point goes to the plant, then both step. `kind` only labels the result.
+/// at the same point goes to the plant, then both step. `kind` only labels the result. The plant
+/// FMUs have no actuator lag or Coulomb friction: a scenario with either is refused.
 pub fn run_scenario_with_plant_fmu(
     fmu: &Fmu,
     plant_fmu: &Fmu,
@@ -133,6 +158,9 @@ pub fn run_scenario_with_plant_fmu(
     overrides: &[(String, String)],
     echo_log: bool,
 ) -> Result<RunResult> {
+    scenario
+        .plant
+        .check_unmodelled_supported(PlantKind::Rapier, "a plant FMU")?;
     let mut plant = FmuPlant::new(plant_fmu, scenario, echo_log)?;
     let result = run_with_plant(fmu, scenario, name, kind, &mut plant, overrides, echo_log);
     if let Some(e) = plant.error.take() {

@@ -25,12 +25,23 @@
 //! [plant]                # the plant `run` uses by default: analytic or rapier
 //! kind = "analytic"
 //! analytic_substeps = 4  # RK4 substeps per step
+//! actuator_lag = 0.0     # s, first-order lag of the force on the cart (0: none)
+//! cart_friction = 0.0    # N, Coulomb friction at the cart (0: none)
 //! [plant.rapier]         # rapier settings
 //! dt = 0.001
 //! substeps = 4
 //! [plant.params]         # physical parameters of the plant (model error against the controller)
 //! m_c = 1.0
 //! ```
+//!
+//! `plant.actuator_lag` (tau, in s) and `plant.cart_friction` (F_c, in N) are dynamics that no
+//! controller models, for the analytic plant only ([`crate::unmodelled`]): the force on the cart
+//! is `u_a - F_c tanh(vc / v_s)` with `du_a/dt = (u - u_a) / tau`, `u_a(0) = 0`, and `v_s` =
+//! [`crate::unmodelled::FRICTION_VELOCITY`] (1e-3 m/s), a smooth Coulomb friction. Both default
+//! to 0 (today's plant, to the bit), must be finite and >= 0, and must leave the RK4 substep
+//! `dt = step_size / analytic_substeps` within [`crate::unmodelled::STIFFNESS`]: `dt <= 2 tau`
+//! unless `tau = 0`, and `F_c dt <= 2 v_s m_c`. The rapier plant and plant FMUs refuse nonzero
+//! values (`plant.rapier.cart_friction` is rapier's own viscous friction, in N s/m).
 
 use crate::linear::Weights;
 use anyhow::{bail, Context, Result};
@@ -347,6 +358,14 @@ pub struct PlantSpec {
     /// RK4 substeps per step of the analytic plant.
     #[serde(default = "default_substeps")]
     pub analytic_substeps: u32,
+    /// Time constant `tau` of a first-order lag between the command and the force on the cart,
+    /// in s (0: no lag). Analytic plant only ([`crate::unmodelled`]).
+    #[serde(default)]
+    pub actuator_lag: f64,
+    /// Coulomb friction force `F_c` at the cart, in N, smoothed as `F_c tanh(vc / v_s)` (0:
+    /// none). Analytic plant only ([`crate::unmodelled`]).
+    #[serde(default)]
+    pub cart_friction: f64,
     /// Settings of the rapier plant.
     #[serde(default)]
     pub rapier: RapierSpec,
@@ -359,11 +378,35 @@ fn default_substeps() -> u32 {
     4
 }
 
+impl PlantSpec {
+    /// Whether the plant has an actuator lag or a Coulomb friction (either nonzero): the analytic
+    /// plant is then [`crate::unmodelled::UnmodelledPlant`], and the other plants refuse it.
+    pub fn has_unmodelled_dynamics(&self) -> bool {
+        self.actuator_lag != 0.0 || self.cart_friction != 0.0
+    }
+
+    /// Fails if the plant has unmodelled dynamics and `kind` is not the analytic plant (`which`
+    /// names the plant in the message).
+    pub fn check_unmodelled_supported(&self, kind: PlantKind, which: &str) -> Result<()> {
+        if kind != PlantKind::Analytic && self.has_unmodelled_dynamics() {
+            bail!(
+                "plant.actuator_lag = {} s and plant.cart_friction = {} N: only the analytic plant \
+                 has them, not {which}; set both to 0",
+                self.actuator_lag,
+                self.cart_friction
+            );
+        }
+        Ok(())
+    }
+}
+
 impl Default for PlantSpec {
     fn default() -> Self {
         Self {
             kind: PlantKind::default(),
             analytic_substeps: default_substeps(),
+            actuator_lag: 0.0,
+            cart_friction: 0.0,
             rapier: RapierSpec::default(),
             params: PlantParams::default(),
         }
@@ -559,10 +602,46 @@ impl Scenario {
                 bail!("{k} = {v}: must be >= 0");
             }
         }
+        self.validate_unmodelled()?;
         positive("plant.params.g", p.params.g)?;
         positive("plant.params.m_c", p.params.m_c)?;
         positive("plant.params.m", p.params.m)?;
         positive("plant.params.l", p.params.l)?;
+        Ok(())
+    }
+
+    /// Checks `plant.actuator_lag` and `plant.cart_friction`: finite, >= 0, and within the RK4
+    /// substep's stiffness limit ([`crate::unmodelled::STIFFNESS`]).
+    fn validate_unmodelled(&self) -> Result<()> {
+        use crate::unmodelled::{FRICTION_VELOCITY, STIFFNESS};
+        let p = &self.plant;
+        for (k, v) in [
+            ("plant.actuator_lag", p.actuator_lag),
+            ("plant.cart_friction", p.cart_friction),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                bail!("{k} = {v}: must be a finite number >= 0");
+            }
+        }
+        let dt = self.step_size / f64::from(p.analytic_substeps);
+        if p.actuator_lag > 0.0 && dt > STIFFNESS * p.actuator_lag {
+            bail!(
+                "plant.actuator_lag = {} s: shorter than half the RK4 substep step_size / \
+                 analytic_substeps = {dt} s, which RK4 cannot follow; use 0 (no lag), a longer \
+                 lag or more substeps",
+                p.actuator_lag
+            );
+        }
+        let m_c = p.params.m_c;
+        if p.cart_friction * dt > STIFFNESS * FRICTION_VELOCITY * m_c {
+            bail!(
+                "plant.cart_friction = {} N: too stiff for the RK4 substep step_size / \
+                 analytic_substeps = {dt} s (needs cart_friction * dt <= {STIFFNESS} * \
+                 {FRICTION_VELOCITY} m/s * m_c = {} N s); use more substeps",
+                p.cart_friction,
+                STIFFNESS * FRICTION_VELOCITY * m_c
+            );
+        }
         Ok(())
     }
 

@@ -28,8 +28,17 @@
 //! with `disturbance`), `noise_x1` (0 rad), `noise_x2` (0 rad/s), `noise_x2_dot` (0 rad/s^2: the
 //! standard deviations of white Gaussian noise on what the controller measures), `delay` (0: whole
 //! communication steps by which the measurement lags) and `acceleration_source` (0: the
-//! estimators' finite difference, 1: the measured `x2_dot`) and `lqr_r` (0.01 1/N^2: the force
-//! weight of the `lqr` and `mpc` baselines, see [`crate::linear::Weights`]).
+//! estimators' finite difference, 1: the measured `x2_dot`), `lqr_r` (0.01 1/N^2: the force
+//! weight of the `lqr` and `mpc` baselines, see [`crate::linear::Weights`]), `actuator_lag` (0 s:
+//! the time constant of a first-order lag between the command and the force on the cart) and
+//! `cart_friction` (0 N: a Coulomb friction force at the cart, smoothed as `F_c tanh(vc / v_s)`
+//! with `v_s = 1e-3 m/s`); the last two are dynamics no controller models, on the analytic plant
+//! only (the scenario's `plant.actuator_lag` and `plant.cart_friction`, see
+//! [`crate::unmodelled`]; a rapier run with either nonzero is an error).
+//!
+//! The values of a sample's draw are drawn one parameter after the other in this order, one
+//! number each whether the parameter varies or not, so a parameter appended at the end leaves
+//! every earlier column of every run as it was.
 //!
 //! The noise of a sample's draw is seeded from `(seed, draw)`, so every controller of a draw sees
 //! the same noise sequence; in a grid every run sees the sequence of seed 0.
@@ -57,7 +66,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 /// The parameters of a run in column order, with their defaults.
-pub const PARAMETERS: [(&str, Value); 24] = [
+pub const PARAMETERS: [(&str, Value); 26] = [
     ("controller", Value::Text("prnn-abc")),
     ("plant", Value::Text("analytic")),
     ("x1", Value::Num(0.2)),
@@ -82,6 +91,10 @@ pub const PARAMETERS: [(&str, Value); 24] = [
     ("delay", Value::Num(0.0)),
     ("acceleration_source", Value::Num(0.0)),
     ("lqr_r", Value::Num(0.01)),
+    // Appended after every earlier parameter: each axis draws one number in column order, so a
+    // sample's earlier columns keep their values.
+    ("actuator_lag", Value::Num(0.0)),
+    ("cart_friction", Value::Num(0.0)),
 ];
 
 /// The metric columns of `runs.csv`, after the parameters.
@@ -419,6 +432,7 @@ pub fn run_scenario(values: &[RunValue]) -> Result<(ControllerKind, PlantKind, S
     );
     let lqr_r = num(23);
     ensure!(lqr_r > 0.0, "lqr_r = {lqr_r}: must be > 0");
+    let (actuator_lag, cart_friction) = (num(24), num(25));
     let source = num(22);
     ensure!(
         source == 0.0 || source == 1.0,
@@ -481,6 +495,8 @@ pub fn run_scenario(values: &[RunValue]) -> Result<(ControllerKind, PlantKind, S
         plant: PlantSpec {
             kind: plant,
             analytic_substeps: substeps as u32,
+            actuator_lag,
+            cart_friction,
             ..PlantSpec::default()
         },
         measurement: MeasurementSpec {
@@ -496,6 +512,9 @@ pub fn run_scenario(values: &[RunValue]) -> Result<(ControllerKind, PlantKind, S
         },
     };
     scenario.validate()?;
+    scenario
+        .plant
+        .check_unmodelled_supported(plant, "the rapier plant")?;
     Ok((controller, plant, scenario))
 }
 

@@ -311,7 +311,7 @@ fn final_theta2_with(fmu: &Fmu, scenario: &Scenario, edit: fn(f64) -> f64) -> f6
     let ports = ControllerPorts::resolve(|n| Ok(fmu.variable(n)?.vr), &outputs)
         .unwrap()
         .with_u_applied(u_applied);
-    let mut plant = make_plant(scenario, PlantKind::Analytic);
+    let mut plant = make_plant(scenario, PlantKind::Analytic).unwrap();
     let reference = |t: f64| scenario.reference.at(t);
     let disturbance = |t: f64| scenario.disturbance.at(t);
     master::set_controller_inputs(&mut instance, &ports, plant.as_ref(), &reference(0.0)).unwrap();
