@@ -113,20 +113,36 @@ pub fn riccati_step(
 }
 
 /// The stabilising solution of the discrete algebraic Riccati equation
-/// `P = Q + Ad' P Ad - Ad' P Bd (r + Bd' P Bd)^-1 Bd' P Ad`, by iterating the recursion from
-/// `P = Q` until the relative change falls below 1e-13 (at most 100,000 iterations), and the
-/// infinite-horizon gain `K` (`u = -K z`).
+/// `P = Q + Ad' P Ad - Ad' P Bd (r + Bd' P Bd)^-1 Bd' P Ad` and the infinite-horizon gain `K`
+/// (`u = -K z`), by the structure-preserving doubling algorithm (E. K.-W. Chu, H.-Y. Fan,
+/// W.-W. Lin, *A structure-preserving doubling algorithm for continuous-time algebraic
+/// Riccati equations*, Linear Algebra Appl. 396, 2005, in its discrete form): with `A0 = Ad`,
+/// `G0 = Bd r^-1 Bd'`, `H0 = Q`, each step `W = (I + G H)^-1`, `A <- A W A`,
+/// `G <- G + A W G A'`, `H <- H + A' H W A` doubles the horizon, and `H` converges
+/// quadratically to `P` (about 15 steps at a 1 ms step, where the plain recursion needs
+/// thousands). It stops when the relative change of `H` falls below 1e-15 (at most 64 steps);
+/// `K` then comes from one step of [`riccati_step`]'s gain formula at `P`.
 pub fn dare(d: &Discrete, w: &Weights) -> (Matrix2<f64>, RowVector2<f64>) {
-    let mut p = w.q();
-    let mut k = RowVector2::zeros();
-    for _ in 0..100_000 {
-        let (k_next, p_next) = riccati_step(d, w, &p);
-        let change = (p_next - p).norm() / p_next.norm();
-        p = p_next;
-        k = k_next;
-        if change < 1e-13 {
+    let mut a = d.ad;
+    let mut g = d.bd * d.bd.transpose() / w.r;
+    let mut h = w.q();
+    for _ in 0..64 {
+        let Some(inv) = (Matrix2::identity() + g * h).try_inverse() else {
+            break;
+        };
+        let a_inv = a * inv;
+        let h_next = h + a.transpose() * h * inv * a;
+        let g_next = g + a_inv * g * a.transpose();
+        a = a_inv * a;
+        let change = (h_next - h).norm() / h_next.norm();
+        // Symmetrise against round-off.
+        h = (h_next + h_next.transpose()) * 0.5;
+        g = (g_next + g_next.transpose()) * 0.5;
+        if change < 1e-15 {
             break;
         }
     }
-    (p, k)
+    let pb = h * d.bd;
+    let k = (pb.transpose() * d.ad) / (w.r + (d.bd.transpose() * pb)[0]);
+    (h, k)
 }

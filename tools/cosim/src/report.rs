@@ -13,9 +13,9 @@ use crate::controllers::{ControllerKind, Knowledge};
 use crate::evaluate::{evaluate, Outcome};
 use crate::fmi_import::Fmu;
 use crate::roa::{grid_map, RecoverableSet, RoaMap};
-use crate::scenario::{PlantKind, Scenario, StartValue};
-pub use crate::samples::{ControllerStats, Paired, SampleReport, SampleTuning};
 use crate::samples::{balanced, sample_stats, tuned_by_r, variant_text, VARIANTS};
+pub use crate::samples::{ControllerStats, Paired, SampleReport, SampleTuning};
+use crate::scenario::{PlantKind, Scenario, StartValue};
 use crate::stats::{bootstrap_mean_ci, mean};
 use crate::sweep::{self, RunOutcomes, Sweep};
 use anyhow::{Context, Result};
@@ -552,7 +552,11 @@ pub fn run(options: &Options) -> Result<PathBuf> {
     timings.push(("network lag", t0.elapsed().as_secs_f64()));
 
     // 5. Tuning: Pareto fronts and every controller matched to two settling times.
-    stage(5, "tuning: settling time against effort, two matched speeds", started);
+    stage(
+        5,
+        "tuning: settling time against effort, two matched speeds",
+        started,
+    );
     let t0 = Instant::now();
     let k = if quick { 4 } else { 12 };
     let gains: Vec<(ControllerKind, f64)> = ControllerKind::ALL
@@ -613,7 +617,7 @@ pub fn run(options: &Options) -> Result<PathBuf> {
     // both matched speeds.
     stage(
         6,
-        "the robustness samples (nominal, noise, delay) at the defaults and at two matched speeds",
+        "the robustness samples (nominal, noise, delay at the defaults and at two matched speeds; actuator lag, friction, rapier plant)",
         started,
     );
     let t0 = Instant::now();
@@ -624,7 +628,30 @@ pub fn run(options: &Options) -> Result<PathBuf> {
     for (tune, gains) in &tunings {
         for (variant_name, params, variant) in VARIANTS {
             let name = sample_name(variant_name, tune);
-            let text = variant_text(&base, params, quick.then_some(QUICK_DRAWS), gains.as_deref())?;
+            let text = variant_text(
+                &base,
+                params,
+                quick.then_some(QUICK_DRAWS),
+                gains.as_deref(),
+            )?;
+            eprintln!("  sample {name}");
+            samples.push(run_sample(
+                &name,
+                variant_name,
+                variant,
+                tune,
+                &text,
+                &out.join("robustness").join(&name),
+                &options.fmu,
+            )?);
+        }
+    }
+    // Unmodelled dynamics, on fewer draws, at the defaults and at prnn-abc's speed.
+    for (tune, gains) in tunings.iter().take(2) {
+        for (variant_name, params, variant, draws) in UNMODELLED {
+            let name = sample_name(variant_name, tune);
+            let draws = if quick { QUICK_DRAWS } else { draws };
+            let text = variant_text(&base, params, Some(draws), gains.as_deref())?;
             eprintln!("  sample {name}");
             samples.push(run_sample(
                 &name,
@@ -644,7 +671,11 @@ pub fn run(options: &Options) -> Result<PathBuf> {
     timings.push(("robustness samples", t0.elapsed().as_secs_f64()));
 
     // 7. The effort front: every controller over its gain on the first draws of the sample.
-    stage(7, "the RMS-against-effort front over each controller's gain", started);
+    stage(
+        7,
+        "the RMS-against-effort front over each controller's gain",
+        started,
+    );
     let t0 = Instant::now();
     let front_draws = if quick { QUICK_DRAWS } else { FRONT_DRAWS };
     let mut front = Vec::new();
@@ -672,7 +703,11 @@ pub fn run(options: &Options) -> Result<PathBuf> {
     timings.push(("effort front", t0.elapsed().as_secs_f64()));
 
     // 8. Measurement delay from 1 to 50 ms, at the defaults and at prnn-abc's speed.
-    stage(8, "the delay sweep (1 to 50 ms of measurement delay)", started);
+    stage(
+        8,
+        "the delay sweep (1 to 50 ms of measurement delay)",
+        started,
+    );
     let t0 = Instant::now();
     let delay_draws = if quick { QUICK_DRAWS } else { DELAY_DRAWS };
     let mut delays = Vec::new();
@@ -890,6 +925,29 @@ pub struct DelayPoint {
     pub controllers: Vec<ControllerStats>,
 }
 
+/// The unmodelled-dynamics variants of the robustness sample: name, the sweep parameters they
+/// set, what they mean, and their draws (the sample's first).
+const UNMODELLED: [(&str, &str, &str, usize); 3] = [
+    (
+        "actuator-lag",
+        "actuator_lag = 0.005\n",
+        "a first-order actuator lag of 5 ms between the command and the force on the cart, which no controller models",
+        300,
+    ),
+    (
+        "friction",
+        "cart_friction = 1.0\n",
+        "Coulomb friction of 1 N at the cart (smoothed over 1 mm/s), which no controller models",
+        300,
+    ),
+    (
+        "rapier",
+        "plant = \"rapier\"\n",
+        "the rapier2d rigid-body plant in place of the analytic one",
+        100,
+    ),
+];
+
 /// The gains of the effort front's points: `(c1 = c2 in 1/s, r in 1/N^2)`, slowest first.
 const FRONT_GAINS: [(f64, f64); 5] = [
     (2.5, 1.0),
@@ -1058,8 +1116,12 @@ fn ranking(d: &Data, cites: &mut Cites, sample: &str) -> String {
         .map_or(0, |p| p + 1);
     let mean_of = |cites: &mut Cites, c: &str| {
         let m = d.stats(sample, c).map_or(f64::NAN, |st| st.mean_rms_all);
-        let lo = d.stats(sample, c).map_or(f64::NAN, |st| st.mean_rms_all_ci[0]);
-        let hi = d.stats(sample, c).map_or(f64::NAN, |st| st.mean_rms_all_ci[1]);
+        let lo = d
+            .stats(sample, c)
+            .map_or(f64::NAN, |st| st.mean_rms_all_ci[0]);
+        let hi = d
+            .stats(sample, c)
+            .map_or(f64::NAN, |st| st.mean_rms_all_ci[1]);
         format!(
             "{} rad [{}, {}]",
             cites.num(m, r, stats_path(sample, c, "mean_rms_all")),
@@ -1113,7 +1175,11 @@ fn ranking(d: &Data, cites: &mut Cites, sample: &str) -> String {
             r,
             stats_path(sample, c, "versus_prnn_abc/other_better"),
         );
-        let pv = cites.num(p.p_value, r, stats_path(sample, c, "versus_prnn_abc/p_value"));
+        let pv = cites.num(
+            p.p_value,
+            r,
+            stats_path(sample, c, "versus_prnn_abc/p_value"),
+        );
         let fell = cites.int(
             d.stats(sample, c).map_or(0, |st| st.fell),
             r,
@@ -1263,13 +1329,13 @@ fn headline(d: &Data, cites: &mut Cites) -> String {
     }
     // The law against the estimates: the LQR redesigned on prnn-abc's estimates, at equal speed.
     for sample in ["nominal-prnn-abc-speed", "nominal-lqr-speed"] {
-        let (Some(ad), Some(dob)) = (
-            d.stats(sample, "lqr-adaptive"),
-            d.stats(sample, "lqr-dob"),
-        ) else {
+        let (Some(ad), Some(dob)) = (d.stats(sample, "lqr-adaptive"), d.stats(sample, "lqr-dob"))
+        else {
             continue;
         };
-        let Some(p) = ad.versus_prnn_abc else { continue };
+        let Some(p) = ad.versus_prnn_abc else {
+            continue;
+        };
         let speed = if sample == "nominal-prnn-abc-speed" {
             "`prnn-abc`'s speed"
         } else {
@@ -1286,7 +1352,8 @@ fn headline(d: &Data, cites: &mut Cites) -> String {
             stats_path(sample, "lqr-dob", "mean_rms_all"),
         );
         let om = cites.num(
-            d.stats(sample, "prnn-abc").map_or(f64::NAN, |x| x.mean_rms_all),
+            d.stats(sample, "prnn-abc")
+                .map_or(f64::NAN, |x| x.mean_rms_all),
             r,
             stats_path(sample, "prnn-abc", "mean_rms_all"),
         );
@@ -1429,6 +1496,34 @@ fn headline(d: &Data, cites: &mut Cites) -> String {
             );
         }
         let _ = writeln!(s, "\n");
+    }
+    // Unmodelled dynamics, at prnn-abc's speed.
+    let mut unmodelled = Vec::new();
+    for (variant, _, _, _) in UNMODELLED {
+        let sample = format!("{variant}-prnn-abc-speed");
+        let Some(x) = d.sample(&sample) else { continue };
+        let mut parts = Vec::new();
+        for c in ["prnn-abc", "prnn-abc-dob", "lqr-dob", "lqr-adaptive"] {
+            if let Some(st) = d.stats(&sample, c) {
+                let m = cites.num(st.mean_rms_all, r, stats_path(&sample, c, "mean_rms_all"));
+                let fell = cites.int(st.fell, r, stats_path(&sample, c, "fell"));
+                parts.push(format!("`{c}` {m} rad ({fell} falls)"));
+            }
+        }
+        let draws = cites.int(x.draws, r, format!("name={sample}/draws"));
+        let what = match variant {
+            "actuator-lag" => "a 5 ms actuator lag",
+            "friction" => "1 N of Coulomb friction at the cart",
+            _ => "the rapier plant",
+        };
+        unmodelled.push(format!("with {what} ({draws} draws) {}", parts.join(", ")));
+    }
+    if !unmodelled.is_empty() {
+        let _ = writeln!(
+            s,
+            "**Unmodelled dynamics**, at `prnn-abc`'s speed, mean error over every run: {}.\n",
+            unmodelled.join("; ")
+        );
     }
     // Bound handling, applied force against applied force.
     let worst = d
@@ -1730,7 +1825,7 @@ fn write_markdown(
     let _ = writeln!(w, "## Robustness over Monte-Carlo samples\n");
     let _ = writeln!(
         w,
-        "`{}` ({}) and two sensor variants of it. Every controller runs every draw, so the controllers are compared in pairs on the same draws: `prnn-abc` better / other better counts the draws on which each has the lower RMS error after 5 s (draws on which both fall are ties), with the two-sided p-value of the exact sign test, and the median over the draws of the ratio of the two errors (other / `prnn-abc`) with its bootstrap interval, the effect size. Falls are counted, not dropped: a fallen run's error is taken as pi/2 rad (the fall angle) in the mean over every run and in the paired comparisons; the mean over the runs that stayed up is given beside it. Each sample runs at a stated tuning: the defaults, or every controller tuned to one settling time on `regulation-0.2` (the gains are in the tables). Shares carry 95 % Wilson intervals, means and medians 95 % percentile-bootstrap intervals (2,000 resamples). Rows in `robustness/<sample>/runs.csv`, statistics in `robustness.json`.\n",
+        "`{}` ({}), two sensor variants of it and three of unmodelled dynamics (on fewer draws: their first). Every controller runs every draw, so the controllers are compared in pairs on the same draws: `prnn-abc` better / other better counts the draws on which each has the lower RMS error after 5 s (draws on which both fall are ties), with the two-sided p-value of the exact sign test, and the median over the draws of the ratio of the two errors (other / `prnn-abc`) with its bootstrap interval, the effect size. Falls are counted, not dropped: a fallen run's error is taken as pi/2 rad (the fall angle) in the mean over every run and in the paired comparisons; the mean over the runs that stayed up is given beside it. Each sample runs at a stated tuning: the defaults, or every controller tuned to one settling time on `regulation-0.2` (the gains are in the tables). Shares carry 95 % Wilson intervals, means and medians 95 % percentile-bootstrap intervals (2,000 resamples). Rows in `robustness/<sample>/runs.csv`, statistics in `robustness.json`.\n",
         options.robustness.display(),
         d.samples.first().map(|s| s.description.as_str()).unwrap_or("")
     );

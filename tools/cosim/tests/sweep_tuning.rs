@@ -24,9 +24,10 @@ fn index(name: &str) -> usize {
 #[test]
 fn a_tuning_table_sets_its_controllers_values_and_leaves_every_draw_alone() {
     let plain = Sweep::parse(SAMPLE).unwrap();
-    let tuned =
-        Sweep::parse(&format!("{SAMPLE}[tuning.lqr]\nlqr_r = 0.5\n[tuning.exact-qp]\nc1 = 9.0\nc2 = 8.0\n"))
-            .unwrap();
+    let tuned = Sweep::parse(&format!(
+        "{SAMPLE}[tuning.lqr]\nlqr_r = 0.5\n[tuning.exact-qp]\nc1 = 9.0\nc2 = 8.0\n"
+    ))
+    .unwrap();
     assert_eq!(plain.len(), tuned.len());
     let (r, c1, c2) = (index("lqr_r"), index("c1"), index("c2"));
     let mut seen = [0; 3];
@@ -41,7 +42,11 @@ fn a_tuning_table_sets_its_controllers_values_and_leaves_every_draw_alone() {
                 ("exact-qp", k) if k == c2 => RunValue::Num(8.0),
                 _ => a[k].clone(),
             };
-            assert_eq!(b[k], expected, "run {i} ({controller}), {}", PARAMETERS[k].0);
+            assert_eq!(
+                b[k], expected,
+                "run {i} ({controller}), {}",
+                PARAMETERS[k].0
+            );
         }
         match controller.as_str() {
             "lqr" => seen[0] += 1,
@@ -63,7 +68,15 @@ fn a_tuned_run_is_the_run_of_its_scenario_with_that_gain() {
     assert_eq!(kind, ControllerKind::Lqr);
     let untuned = evaluate(kind, None, &scenario, plant, true, &mut |_| {}).unwrap();
     scenario.lqr_weights.r = 0.5;
-    let expected = evaluate(kind, None, &scenario, PlantKind::Analytic, true, &mut |_| {}).unwrap();
+    let expected = evaluate(
+        kind,
+        None,
+        &scenario,
+        PlantKind::Analytic,
+        true,
+        &mut |_| {},
+    )
+    .unwrap();
     assert_eq!(got[0].1, expected);
     assert_ne!(got[0].1, untuned, "the gain must change the run");
 }
@@ -72,7 +85,10 @@ fn a_tuned_run_is_the_run_of_its_scenario_with_that_gain() {
 fn bad_tuning_tables_are_refused_with_their_key() {
     for (table, needle) in [
         ("[tuning.pid]\nc1 = 1.0\n", "tuning.pid"),
-        ("[tuning.mpc]\nlqr_r = 1.0\n", "tuning.mpc: the controller is not in"),
+        (
+            "[tuning.mpc]\nlqr_r = 1.0\n",
+            "tuning.mpc: the controller is not in",
+        ),
         ("[tuning.lqr]\nplant = \"rapier\"\n", "tuning.lqr.plant"),
         ("[tuning.lqr]\nr = 1.0\n", "tuning.lqr.r"),
         ("[tuning.lqr]\nlqr_r = \"x\"\n", "tuning.lqr.lqr_r"),
