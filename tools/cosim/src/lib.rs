@@ -15,6 +15,7 @@ pub mod estimator_sweep;
 pub mod evaluate;
 pub mod fmi_import;
 pub mod linear;
+pub mod margins;
 pub mod master;
 pub mod open_loop;
 pub mod output;
