@@ -1,8 +1,13 @@
 //! `report`: PRNN-ABC against the baselines, written to `out/report/`: `REPORT.md`,
 //! `headline.md`, the data behind every number (`results.json`, `roa.json`, `lag.json`,
 //! `robustness.json` with the samples' `robustness/<sample>/runs.csv`, `tuning.json`,
-//! `sensitivity.json`, `cost.json`), `citations.json` (every number of the headline and the
-//! claims with the datum it comes from) and the figures.
+//! `margins.json`, `front.json`, `delay.json`, `sensitivity.json`, `cost.json`),
+//! `citations.json` (every number of the headline and the claims with the datum it comes from)
+//! and the figures.
+//!
+//! The samples run at the default gains and with every controller tuned to one settling time
+//! (`prnn-abc`'s and the default LQR's, [`crate::samples`]): the headline compares at equal
+//! speed first.
 //!
 //! Every number in the report is computed by this command from the shipped scenarios, the
 //! robustness sweep file and the grids written in this module; nothing is copied in. The
@@ -554,7 +559,7 @@ pub fn run(options: &Options) -> Result<PathBuf> {
     // 5. Tuning: Pareto fronts and every controller matched to two settling times.
     stage(
         5,
-        "tuning: settling time against effort, two matched speeds",
+        "tuning: settling time against effort, two matched speeds, the loops' margins",
         started,
     );
     let t0 = Instant::now();
@@ -611,7 +616,38 @@ pub fn run(options: &Options) -> Result<PathBuf> {
         serde_json::to_string_pretty(&tuning)? + "\n",
     )?;
     plot_pareto(&out.join("tuning-pareto.png"), &tuning)?;
-    timings.push(("tuning", t0.elapsed().as_secs_f64()));
+
+    // Margins of every loop at each tuning.
+    eprintln!("  the margins of every loop at the three tunings");
+    let tunings = sample_tunings(&tuning);
+    let mut margins = Vec::new();
+    for (tune, gains) in &tunings {
+        let rows: Vec<crate::margins::Margins> = ControllerKind::ALL
+            .par_iter()
+            .filter_map(|&kind| {
+                let gain = match gains {
+                    None => Some(default_gain(kind)),
+                    Some(g) => g.iter().find(|(k, _)| *k == kind).map(|(_, g)| *g),
+                }?;
+                let sc = with_gain(&reg02, kind, gain);
+                Some(crate::margins::margins(
+                    kind,
+                    Some(&fmu),
+                    &sc,
+                    &crate::margins::MarginOptions::default(),
+                ))
+            })
+            .collect::<Result<_>>()?;
+        margins.push(MarginsAt {
+            tuning: tune.name.clone(),
+            controllers: rows,
+        });
+    }
+    std::fs::write(
+        out.join("margins.json"),
+        serde_json::to_string_pretty(&margins)? + "\n",
+    )?;
+    timings.push(("tuning and margins", t0.elapsed().as_secs_f64()));
 
     // 6. Robustness: the shipped sweep file and its sensor variants, at the defaults and at
     // both matched speeds.
@@ -623,7 +659,6 @@ pub fn run(options: &Options) -> Result<PathBuf> {
     let t0 = Instant::now();
     let base = std::fs::read_to_string(&options.robustness)
         .with_context(|| format!("reading {}", options.robustness.display()))?;
-    let tunings = sample_tunings(&tuning);
     let mut samples = Vec::new();
     for (tune, gains) in &tunings {
         for (variant_name, params, variant) in VARIANTS {
@@ -801,6 +836,7 @@ pub fn run(options: &Options) -> Result<PathBuf> {
         costs: &costs,
         front: &front,
         delays: &delays,
+        margins: &margins,
     };
     let mut cites = Cites::default();
     let headline_md = headline(&data, &mut cites);
@@ -823,10 +859,13 @@ pub fn run(options: &Options) -> Result<PathBuf> {
     Ok(path)
 }
 
+/// Each controller's gain (`c1 = c2` in 1/s or `r` in 1/N^2).
+type Gains = Vec<(ControllerKind, f64)>;
+
 /// The tunings the samples run at: the defaults, then every controller tuned to `prnn-abc`'s
 /// settling time at its defaults, then to the default `lqr`'s. A controller that cannot reach a
 /// target is left out of that tuning's samples.
-fn sample_tunings(tuning: &Tuning) -> Vec<(SampleTuning, Option<Vec<(ControllerKind, f64)>>)> {
+fn sample_tunings(tuning: &Tuning) -> Vec<(SampleTuning, Option<Gains>)> {
     let gains = |matched: &[TuningPoint]| -> Vec<(ControllerKind, f64)> {
         ControllerKind::ALL
             .iter()
@@ -908,6 +947,15 @@ fn run_sample(
         wall_time_s: t.elapsed().as_secs_f64(),
         controllers: sample_stats(&sw, &outcomes),
     })
+}
+
+/// The margins of every loop at one tuning (`margins.json`).
+#[derive(Debug, Clone, Serialize)]
+pub struct MarginsAt {
+    /// The tuning's name ([`SampleTuning::name`]).
+    pub tuning: String,
+    /// One entry per controller, in the report's order.
+    pub controllers: Vec<crate::margins::Margins>,
 }
 
 /// One point of the delay sweep.
@@ -1001,6 +1049,7 @@ struct Data<'a> {
     costs: &'a [Cost],
     front: &'a [ControllerStats],
     delays: &'a [DelayPoint],
+    margins: &'a [MarginsAt],
 }
 
 impl Data<'_> {
@@ -1271,9 +1320,14 @@ fn headline(d: &Data, cites: &mut Cites) -> String {
             t,
             "target_settling_time".into(),
         );
+        let r_default = cites.num(
+            d.stats("nominal", "lqr").map_or(f64::NAN, |x| x.gain),
+            r,
+            stats_path("nominal", "lqr", "gain"),
+        );
         let _ = writeln!(
             s,
-            "**At the default gains** (c1 = c2 = 5 1/s, r = 0.01 1/N^2: the LQR settles `regulation-0.2` in {lqr_settling} s, `prnn-abc` in {ours} s, so this compares tunings as much as methods): {}\n",
+            "**At the default gains** (c1 = c2 = 5 1/s, r = {r_default} 1/N^2: the LQR settles `regulation-0.2` in {lqr_settling} s, `prnn-abc` in {ours} s, so this compares tunings as much as methods): {}\n",
             ranking(d, cites, "nominal")
         );
     }
@@ -1496,6 +1550,37 @@ fn headline(d: &Data, cites: &mut Cites) -> String {
             );
         }
         let _ = writeln!(s, "\n");
+    }
+    // Margins at prnn-abc's speed.
+    if let Some(m) = d.margins.iter().find(|m| m.tuning == "prnn-abc-speed") {
+        let mut parts = Vec::new();
+        for c in [
+            "prnn-abc",
+            "prnn-abc-dob",
+            "exact-qp",
+            "lqr",
+            "lqr-dob",
+            "lqr-adaptive",
+        ] {
+            if let Some(x) = m.controllers.iter().find(|x| x.controller == c) {
+                let dm = cites.num(
+                    x.delay_margin,
+                    "margins.json",
+                    format!("tuning=prnn-abc-speed/controllers/controller={c}/delay_margin"),
+                );
+                let pm = cites.num(
+                    x.phase_margin,
+                    "margins.json",
+                    format!("tuning=prnn-abc-speed/controllers/controller={c}/phase_margin"),
+                );
+                parts.push(format!("`{c}` {dm} s ({pm} degrees of phase)"));
+            }
+        }
+        let _ = writeln!(
+            s,
+            "**Margins**, at `prnn-abc`'s speed, of the loop linearised at the upright with the hold and the estimator in it: the extra input delay each loop tolerates is {}. One period of delay is 1 ms.\n",
+            parts.join(", ")
+        );
     }
     // Unmodelled dynamics, at prnn-abc's speed.
     let mut unmodelled = Vec::new();
@@ -1910,6 +1995,17 @@ fn write_markdown(
             let _ = writeln!(w);
         }
         let _ = writeln!(w);
+    }
+
+    // Margins.
+    let _ = writeln!(w, "## Stability margins of the loops\n");
+    let _ = writeln!(
+        w,
+        "Each loop linearised at the upright and broken at the plant's input, measured on the sampled-data loop itself (the zero-order hold at 1 ms, the analytic plant with RK4, the controller with its estimator; `prnn_cosim::margins`): the gain limits `k_low < k < k_high` of a factor on the applied force (the plant is open-loop unstable, so there is a lower one), the extra input delay the loop tolerates, and the phase margin at the gain crossover from the loop's frequency response (a small sine injected at the input). `PM/omega_c` is the delay the phase margin predicts. The runs start from 1e-6 rad after 3 s at rest: the estimators of the parameter-adapting controllers barely adapt at that amplitude, so their rows hold for small signals only (their RLS is not linear). Data in `margins.json`.\n"
+    );
+    for m in d.margins {
+        let _ = writeln!(w, "### {}\n", m.tuning);
+        let _ = writeln!(w, "{}", crate::margins::table(&m.controllers));
     }
 
     // Sensitivity.
