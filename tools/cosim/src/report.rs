@@ -241,6 +241,12 @@ fn run_sweep_text(text: &str, fmu: &Fmu) -> Result<(Sweep, RunOutcomes)> {
     Ok((sw, outcomes))
 }
 
+/// `value` as pretty-printed JSON with a final newline, in `path`.
+fn write_json<T: Serialize + ?Sized>(path: &Path, value: &T) -> Result<()> {
+    std::fs::write(path, serde_json::to_string_pretty(value)? + "\n")
+        .with_context(|| format!("writing {}", path.display()))
+}
+
 /// The report's stages, announced as they start (one plain line each on stderr).
 const STAGES: usize = 10;
 
@@ -416,10 +422,7 @@ pub fn run(options: &Options) -> Result<PathBuf> {
             Ok(row(name, kind, plant, &o))
         })
         .collect::<Result<_>>()?;
-    std::fs::write(
-        out.join("results.json"),
-        serde_json::to_string_pretty(&rows)? + "\n",
-    )?;
+    write_json(&out.join("results.json"), &rows)?;
     let mut trajectory_figures = Vec::new();
     for name in ["regulation-0.5", "tracking", "adaptation"] {
         let Some((_, sc)) = scenarios.iter().find(|(n, _)| n == name) else {
@@ -470,10 +473,7 @@ pub fn run(options: &Options) -> Result<PathBuf> {
             ns_per_period: median(samples),
         });
     }
-    std::fs::write(
-        out.join("cost.json"),
-        serde_json::to_string_pretty(&costs)? + "\n",
-    )?;
+    write_json(&out.join("cost.json"), &costs)?;
     timings.push(("cost per period", t0.elapsed().as_secs_f64()));
 
     // 3. Regions of attraction at a 10 N bound.
@@ -611,10 +611,7 @@ pub fn run(options: &Options) -> Result<PathBuf> {
         fast_target_settling_time: fast_target,
         matched_fast,
     };
-    std::fs::write(
-        out.join("tuning.json"),
-        serde_json::to_string_pretty(&tuning)? + "\n",
-    )?;
+    write_json(&out.join("tuning.json"), &tuning)?;
     plot_pareto(&out.join("tuning-pareto.png"), &tuning)?;
 
     // Margins of every loop at each tuning.
@@ -643,10 +640,7 @@ pub fn run(options: &Options) -> Result<PathBuf> {
             controllers: rows,
         });
     }
-    std::fs::write(
-        out.join("margins.json"),
-        serde_json::to_string_pretty(&margins)? + "\n",
-    )?;
+    write_json(&out.join("margins.json"), &margins)?;
     timings.push(("tuning and margins", t0.elapsed().as_secs_f64()));
 
     // 6. Robustness: the shipped sweep file and its sensor variants, at the defaults and at
@@ -699,10 +693,7 @@ pub fn run(options: &Options) -> Result<PathBuf> {
             )?);
         }
     }
-    std::fs::write(
-        out.join("robustness.json"),
-        serde_json::to_string_pretty(&samples)? + "\n",
-    )?;
+    write_json(&out.join("robustness.json"), &samples)?;
     timings.push(("robustness samples", t0.elapsed().as_secs_f64()));
 
     // 7. The effort front: every controller over its gain on the first draws of the sample.
@@ -777,10 +768,7 @@ pub fn run(options: &Options) -> Result<PathBuf> {
             });
         }
     }
-    std::fs::write(
-        out.join("delay.json"),
-        serde_json::to_string_pretty(&delays)? + "\n",
-    )?;
+    write_json(&out.join("delay.json"), &delays)?;
     timings.push(("delay sweep", t0.elapsed().as_secs_f64()));
 
     // 9. The network rate of prnn-abc under model error, noise and delay.
@@ -818,10 +806,7 @@ pub fn run(options: &Options) -> Result<PathBuf> {
             });
         }
     }
-    std::fs::write(
-        out.join("sensitivity.json"),
-        serde_json::to_string_pretty(&sensitivity)? + "\n",
-    )?;
+    write_json(&out.join("sensitivity.json"), &sensitivity)?;
     timings.push(("network-rate sensitivity", t0.elapsed().as_secs_f64()));
 
     stage(10, "writing REPORT.md", started);
@@ -852,10 +837,7 @@ pub fn run(options: &Options) -> Result<PathBuf> {
     let path = out.join("REPORT.md");
     std::fs::write(&path, md)?;
     std::fs::write(out.join("headline.md"), headline_md)?;
-    std::fs::write(
-        out.join("citations.json"),
-        serde_json::to_string_pretty(&cites.0)? + "\n",
-    )?;
+    write_json(&out.join("citations.json"), &cites.0)?;
     Ok(path)
 }
 
