@@ -1,7 +1,7 @@
 //! PRNN-ABC on a Cortex-M4F: the law and the analytic cart-pole in closed loop, both in f64, for
 //! the cases of `prnn_abc::sil`, with every sample printed through semihosting as C99 hex floats.
-//! Built for `thumbv7em-none-eabihf` and run in QEMU's `mps2-an386` (see the README's firmware
-//! section); the test compares every line with the same loop on the host, bit for bit.
+//! Built for `thumbv7em-none-eabihf` and run in QEMU's `mps2-an386` (see firmware/README.md;
+//! the test compares every line with the same loop on the host, bit for bit).
 //!
 //! Then it runs each case again without printing, and the plant alone on the forces that loop
 //! applied (with the measurement and the disturbance the loop takes from it each period, so that

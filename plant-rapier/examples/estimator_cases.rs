@@ -1,5 +1,5 @@
-//! Prints the README's estimator tables: the informed estimator's noise setting against a
-//! 0.5 rad/s^2 sensor; every case of `prnn_abc::identification` with each estimator (off,
+//! Prints the estimator tables of docs/estimator.md: the informed estimator's noise setting against a
+//! 0.5 rad/s^2 sensor; every case of the `identification` crate with each estimator (off,
 //! robust, disturbance RLS, informed) on the analytic and the rapier plant; and how far the two
 //! plants' runs part.
 //!
@@ -7,8 +7,8 @@
 //! cargo run --release -p plant-rapier --example estimator_cases
 //! ```
 
+use identification::{run_case, CaseRun, EstimatorCase};
 use plant_rapier::{RapierCartPole, RapierSettings};
-use prnn_abc::identification::{run_case, CaseRun, EstimatorCase};
 use prnn_abc::model::ModelParams;
 use prnn_abc::plant::{AnalyticPlant, Plant};
 use prnn_abc::rls::RlsMode;

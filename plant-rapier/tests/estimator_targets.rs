@@ -1,11 +1,11 @@
 //! The informed estimator's targets on the rapier cart-pole: the cases of
-//! `prnn_abc::identification` (also run on the analytic plant in
-//! `fmu/controller/tests/estimator_targets.rs`), each against the disturbance RLS
+//! the `identification` crate (also run on the analytic plant in
+//! `tools/identification/tests/estimator_targets.rs`), each against the disturbance RLS
 //! (`rls_mode = 3`) where the target is new. On the rigid-body plant the acceleration the
 //! estimator sees is rapier's, so the model is exact only up to the integrator.
 
+use identification::{run_case, CaseRun, EstimatorCase};
 use plant_rapier::{RapierCartPole, RapierSettings};
-use prnn_abc::identification::{run_case, CaseRun, EstimatorCase};
 use prnn_abc::model::ModelParams;
 use prnn_abc::rls::RlsMode;
 

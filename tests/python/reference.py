@@ -158,7 +158,7 @@ def cos(x):
 
 
 # The estimator (paper eq. 35-40 with ERRATA 13-16, B.6, B.7), written from the paper, the errata
-# and the README's description of the modes, with plain NumPy arrays.
+# and docs/estimator.md's description of the modes, with plain NumPy arrays.
 
 def rls_regressor(y, x1, x2, u, g):
     """Pi of eq. 35-36 (ERRATA 13-14) for the acceleration y at state (x1, x2) under force u."""

@@ -1,7 +1,8 @@
-"""The command line's help, its behaviour and the README say the same: the controllers that
-`run --controller` accepts (the program's own list, from its error for an unknown name) are the
-ones its --help lists and the README's Controllers section names; the plants `--plant` accepts
-are the ones help and README give; `open-loop` says FMI 2.0 and 3.0 in both places."""
+"""The command line's help, its behaviour and the master's guide (tools/cosim/README.md) say the
+same: the controllers that `run --controller` accepts (the program's own list, from its error for
+an unknown name) are the ones its --help lists and the guide's Controllers section names; the
+plants `--plant` accepts are the ones help and guide give; `open-loop` says FMI 2.0 and 3.0 in
+both places."""
 
 import pathlib
 import re
@@ -9,7 +10,7 @@ import subprocess
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 MASTER = ROOT / "target" / "release" / "prnn-cosim"
-README = (ROOT / "README.md").read_text()
+README = (ROOT / "tools" / "cosim" / "README.md").read_text()
 SCENARIO = ROOT / "scenarios" / "regulation-0.5.toml"
 
 
@@ -43,7 +44,7 @@ def test_the_controllers_in_help_and_readme_are_the_ones_run_accepts():
     listed = re.search(r"--controller <CONTROLLER>.*?as the scenario sets it: ([a-z, -]+?) \(",
                        help_of("run")).group(1)
     assert names(listed) == accepted
-    controllers = section("### Controllers")
+    controllers = section("## Controllers")
     for name in accepted:
         assert f"`{name}`" in controllers, name
 

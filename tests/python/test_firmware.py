@@ -13,7 +13,7 @@ semihosting in C99 hex floats. Three witnesses of the same loops must agree in e
 QEMU runs with `-icount shift=0`: its virtual clock advances 1 ns per instruction, so the
 firmware's SysTick counts become instruction counts, calibrated against a loop of known length.
 The figures (instructions per period, stack, flash and RAM) are written to
-target/firmware/figures.json for the README.
+target/firmware/figures.json for firmware/README.md.
 """
 
 import csv

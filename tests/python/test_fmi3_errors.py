@@ -1,4 +1,4 @@
-"""Every bad call of the README's robustness table, translated to FMI 3.0: fmi3Error (or NULL from
+"""Every bad call of docs/robustness.md's table, translated to FMI 3.0: fmi3Error (or NULL from
 an instantiate function) with a message through the fmi3LogMessageCallback, nothing changed, no
 crash of the host process."""
 

@@ -85,7 +85,7 @@ def run_open_loop(path, start, force, steps, h=1e-3):
 
 
 def eq1(x, u, g=9.8, mc=1.0, m=0.1, l=0.5, d=0.0):
-    """Eq. 1 of the paper with the README's conventions: x1 from upright, counter-clockwise
+    """Eq. 1 of the paper with docs/conventions.md's conventions: x1 from upright, counter-clockwise
     positive, u along +x on the cart, d entering x2'. State (x1, x2, x, v)."""
     x1, x2, _, v = x
     s, c = np.sin(x1), np.cos(x1)

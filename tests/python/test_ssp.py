@@ -76,7 +76,7 @@ def test_fmpy_ssp_with_the_two_lines(plant, tmp_path_factory):
     from fmpy.ssp.simulation import simulate_ssp
     from fmpy.ssp.ssd import read_ssd, find_components, ParameterSet, Parameter
     ssp = str(ssp_path(plant))
-    # The two lines of the README:
+    # The two lines of docs/ssp.md:
     bindings = ParameterSet(parameters=[Parameter(name=f"{c.name}.{p.name}", value=p.value) for c in find_components(read_ssd(ssp).system) for b in c.parameterBindings for s in b.parameterValues for p in s.parameters])
     result = simulate_ssp(ssp, stop_time=10.0, step_size=1e-3, parameter_set=bindings)
 

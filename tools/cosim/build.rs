@@ -1,7 +1,7 @@
 //! Compiles the variadic logger shim of the FMU importer.
 fn main() {
-    println!("cargo:rerun-if-changed=src/logger.c");
+    println!("cargo:rerun-if-changed=src/import/logger.c");
     cc::Build::new()
-        .file("src/logger.c")
+        .file("src/import/logger.c")
         .compile("prnn_master_logger");
 }

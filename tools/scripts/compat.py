@@ -7,7 +7,7 @@ Fast part (the test command runs it): fmpy (open loop from each FMU's FMI-LS-REF
 against its reference result, closed loop PrnnAbc + plant, FMU state save/restore),
 FMU Manipulation Toolbox's `fmutool -check` and `fmucontainer` (the closed loop as one container
 FMU, run by fmpy), fmuloader (which binds every function of the headers), and the SSP closed loops target/ssp/ClosedLoop-*.ssp in fmpy.ssp (with the
-README's two lines for the parameter bindings), libcosim (libcosimpy) and ecos (ecospy), each
+docs/ssp.md's two lines for the parameter bindings), libcosim (libcosimpy) and ecos (ecospy), each
 against the master's own SSP run. `--slow` adds fmi-sim (compiled from crates.io by compat-slow.sh into
 target/compat/fmi-sim/bin)."""
 
@@ -290,7 +290,7 @@ def upright(x1, t):
 
 def ssp_rows():
     """The SSP closed loops in other tools, each compared with the master's run of the same file
-    with the tool's coupling (see README, "Closed loop as SSP")."""
+    with the tool's coupling (see docs/ssp.md)."""
     import importlib.metadata as md
     out = []
     n = round(STOP / H)

@@ -8,4 +8,5 @@ cd "$(dirname "$0")/../.."
 source tools/scripts/setup.sh
 setup_apt
 setup_build
-exec cargo xtask demo "$@"
+step "cargo xtask demo: build the tools, package the FMUs for every platform, run the scenarios"
+cargo xtask demo "$@"

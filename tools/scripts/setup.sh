@@ -12,7 +12,25 @@ SECONDS=0
 if [ -x "${CARGO_HOME:-$HOME/.cargo}/bin/cargo" ]; then
     export PATH="${CARGO_HOME:-$HOME/.cargo}/bin:$PATH"
 fi
-step() { printf '\n== [%4ds] %s\n' "$SECONDS" "$*"; }
+# Every step prints its title and the seconds since the start; while a step runs, a heartbeat
+# prints its title again each minute, so that a long build or install never looks like a hang.
+HEARTBEAT_FILE="$(mktemp)"
+printf 'set-up' > "$HEARTBEAT_FILE"
+step() {
+    printf '\n== [%4ds] %s\n' "$SECONDS" "$*"
+    printf '%s' "$*" > "$HEARTBEAT_FILE"
+}
+heartbeat() {
+    local parent=$1 start=$2
+    # The sleep does not hold the output open, so the heartbeat ends at once with its shell.
+    while sleep "${HEARTBEAT_SECONDS:-60}" >/dev/null 2>&1 </dev/null; do
+        kill -0 "$parent" 2>/dev/null || break
+        printf '   [%4ds] still running: %s\n' "$(($(date +%s) - start))" "$(cat "$HEARTBEAT_FILE")"
+    done
+}
+heartbeat $$ "$(($(date +%s) - SECONDS))" &
+HEARTBEAT_PID=$!
+trap 'kill "$HEARTBEAT_PID" 2>/dev/null; rm -f "$HEARTBEAT_FILE"' EXIT
 
 APT_PACKAGES=(gcc g++ pkg-config libfontconfig1-dev libfreetype-dev fonts-dejavu-core binutils python3-venv valgrind libtbb12)
 # The cross builds of the FMU binaries and their tests (without recommended packages): Debian's
@@ -35,6 +53,7 @@ setup_apt() {
         step "apt-get install ${missing[*]} ${cross[*]}"
         local sudo=""
         [ "$(id -u)" -eq 0 ] || sudo="sudo"
+        echo "   (apt-get update, then the install: a few minutes on a fresh machine)"
         $sudo apt-get update -qq
         [ ${#missing[@]} -eq 0 ] ||
             DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq "${missing[@]}"
@@ -53,10 +72,12 @@ make_venv() {
 
 setup_build() {
     make_venv
+    step "pip install the packaging tools (tools/requirements-build.txt)"
     .venv/bin/python -m pip install -q --disable-pip-version-check -r tools/requirements-build.txt
 }
 
 setup_python() {
     make_venv
+    step "pip install the test packages (tests/requirements.txt)"
     .venv/bin/python -m pip install -q --disable-pip-version-check -r tests/requirements.txt
 }

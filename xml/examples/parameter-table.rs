@@ -1,4 +1,4 @@
-//! Prints the README's parameter table of PrnnAbc, generated from the variable table.
+//! Prints the parameter table of PrnnAbc's README (fmu/prnn-abc-fmu/README.md), generated from the variable table.
 fn main() {
     print!(
         "{}",

@@ -23,9 +23,9 @@ fn number(v: f64) -> String {
     }
 }
 
-/// The README's table of the parameters of model `M`, in Markdown, from its variable table:
+/// The table of the parameters of model `M`, in Markdown, from its variable table:
 /// name, description, start value, the range the FMU enforces (inclusive, as declared in the
-/// modelDescription.xml) or the enumeration's items, and the unit. The README carries exactly
+/// modelDescription.xml) or the enumeration's items, and the unit. PrnnAbc's README (fmu/prnn-abc-fmu/README.md) carries exactly
 /// this text (a test checks it); `cargo run -p prnn-abc-xml --example parameter-table` prints it.
 pub fn parameter_table_markdown<M: CoSimModel>() -> String {
     let mut out = String::from(

@@ -1,12 +1,15 @@
-//! The README's parameter table is the one generated from the variable table, so its ranges and
-//! defaults are the ones the FMU declares and enforces.
+//! The PrnnAbc README's parameter table (`fmu/prnn-abc-fmu/README.md`) is the one generated from
+//! the variable table, so its ranges and defaults are the ones the FMU declares and enforces.
 
 use prnn_abc_fmu::PrnnAbcModel;
 
 #[test]
 fn readme_carries_the_generated_parameter_table() {
-    let readme = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../README.md"))
-        .expect("README.md at the workspace root");
+    let readme = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../fmu/prnn-abc-fmu/README.md"
+    ))
+    .expect("fmu/prnn-abc-fmu/README.md");
     let begin = "<!-- parameter table: begin -->\n";
     let end = "<!-- parameter table: end -->";
     let start = readme.find(begin).expect("the table's begin marker") + begin.len();

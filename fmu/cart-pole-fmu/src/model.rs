@@ -1,5 +1,5 @@
 //! The CartPole co-simulation model: the analytic cart-pole (eq. 1 of the paper, a frictionless
-//! cart with a uniform rod of length `2 l`, with the README's conventions) integrated by classic
+//! cart with a uniform rod of length `2 l`, with the conventions of docs/conventions.md) integrated by classic
 //! RK4 with `substeps` equal substeps per communication step
 //! ([`prnn_abc::plant::AnalyticPlant`]).
 //!

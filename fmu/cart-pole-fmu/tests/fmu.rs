@@ -2,10 +2,8 @@
 //! driven directly, bit for bit, in both versions; FMU states restore bit-identically (also
 //! serialized into a fresh instance); every declared range is enforced; bad blobs are rejected.
 
-#[path = "../../plant-fmu/testing/harness.rs"]
-mod harness;
-#[path = "../../plant-fmu/testing/model_structure.rs"]
-mod model_structure;
+use fmu_testing::harness;
+use fmu_testing::model_structure;
 
 use cart_pole_fmu::CartPoleModel as M;
 use fmi_export::snapshot::{self, Snapshot};

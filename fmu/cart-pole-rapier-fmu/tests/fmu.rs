@@ -4,10 +4,8 @@
 //! (also serialized into a fresh instance); every declared range and rule is enforced; bad blobs
 //! are rejected.
 
-#[path = "../../plant-fmu/testing/harness.rs"]
-mod harness;
-#[path = "../../plant-fmu/testing/model_structure.rs"]
-mod model_structure;
+use fmu_testing::harness;
+use fmu_testing::model_structure;
 
 use cart_pole_rapier_fmu::CartPoleRapierModel as M;
 use fmi_export::snapshot::{self, Snapshot};

@@ -3,8 +3,7 @@
 //! outputs follow it; a batch with one non-finite value among valid ones changes nothing and the
 //! error names that variable.
 
-#[path = "../../plant-fmu/testing/harness.rs"]
-mod harness;
+use fmu_testing::harness;
 
 use fmi_export::fmi2::api as f2;
 use fmi_export::fmi3::api as f3;

@@ -3,7 +3,7 @@
 //! that lacks a measurement returns a warning and says so once through the logger, naming the
 //! variable; with `force_source = command` such a value changes nothing. `force_source` is
 //! tunable. The estimator's arithmetic is tested in the controller crate
-//! (`fmu/controller/tests/measured_force.rs`).
+//! (`fmu/prnn-abc/tests/measured_force.rs`).
 
 use fmi_export::fmi3::api as f3;
 use fmi_export::fmi3::types::*;

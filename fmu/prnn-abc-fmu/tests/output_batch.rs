@@ -3,8 +3,7 @@
 //! alongside on the same inputs), read alone, in a batch in any order, or mixed with variables
 //! that take the table's path; and an unknown value reference in a batch is still an error.
 
-#[path = "../../plant-fmu/testing/harness.rs"]
-mod harness;
+use fmu_testing::harness;
 
 use fmi_export::fmi2::api as f2;
 use fmi_export::fmi3::api as f3;

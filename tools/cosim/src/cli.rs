@@ -1,9 +1,11 @@
 //! The master's user commands, shared by the `prnn-cosim` binary and `cargo xtask`: run,
 //! open-loop, ssp, demo, sweep, sweep-merge, estimator-sweep, report and bench.
 
-use crate::fmi_import::FmiVersion;
-use crate::scenario::{PlantKind, Scenario};
-use crate::{demo, fmi_import, open_loop, output, run, sweep};
+use crate::baselines::{check_controller_start, parse_controller_start, Controller};
+use crate::import::{self, FmiVersion};
+use crate::master::{open_loop, output, run};
+use crate::scenario::{split_assignment, PlantKind, Scenario, StartValue};
+use crate::studies::{demo, sweep};
 use anyhow::{bail, Context, Result};
 use clap::{Subcommand, ValueEnum};
 use std::path::PathBuf;
@@ -20,9 +22,10 @@ pub enum RecordingArg {
 /// The user commands.
 #[derive(Subcommand)]
 pub enum UserCommand {
-    /// Builds and packages the FMUs, runs every scenario with both plants through the FMI 2.0
-    /// one and again through the FMI 3.0 one (which must agree to the last bit), writes
-    /// out/demo/ (CSV, PNG, summary.json) and prints the table.
+    /// Runs every scenario with both plants through the packaged FMI 2.0 controller FMU and
+    /// again through the FMI 3.0 one (which must agree to the last bit), writes out/demo/ (CSV,
+    /// PNG, summary.json) and prints the table. It never builds: `cargo xtask demo` packages
+    /// the FMUs first.
     Demo {
         /// Output folder.
         #[arg(long, default_value = "out/demo")]
@@ -38,7 +41,9 @@ pub enum UserCommand {
         #[arg(long)]
         fmu3: Option<PathBuf>,
     },
-    /// Runs one scenario with a chosen FMU and plant; writes CSV and PNG.
+    /// Runs one scenario with a controller (the FMU as the scenario sets it, or --controller)
+    /// and a plant on the master's one closed loop; writes CSV and PNG, prints the figures,
+    /// and fails (exit status 1) if the pole falls.
     Run {
         /// The scenario file.
         scenario: PathBuf,
@@ -49,7 +54,9 @@ pub enum UserCommand {
         /// The plant: analytic, rapier or both (default: the scenario's).
         #[arg(long)]
         plant: Option<String>,
-        /// A start value that overrides the scenario's, e.g. --start c1=4 (repeatable).
+        /// A controller start value that overrides the scenario's, e.g. --start c1=4
+        /// (repeatable): typed by the variable's declared type in the FMU's variable table and
+        /// checked as the FMU checks it, for every controller (the FMU's and --controller's).
         #[arg(long = "start", value_name = "NAME=VALUE")]
         starts: Vec<String>,
         /// Output folder.
@@ -61,10 +68,11 @@ pub enum UserCommand {
         /// Run this controller of the master instead of the FMU as the scenario sets it:
         /// prnn-abc-no-rls, exact-qp, saturated-backstepping, lqr, mpc, prnn-abc-dob,
         /// exact-qp-dob, lqr-dob, mpc-dob, prnn-abc, prnn-abc-disturbance-rls, prnn-abc-robust,
-        /// prnn-abc-paper-rls or lqr-adaptive (a CSV per plant with time, u, u_raw, x1d, d and
-        /// the plant's state, and the run's metrics printed; no PNG).
+        /// prnn-abc-paper-rls or lqr-adaptive (CSV NAME-CONTROLLER-PLANT.csv with time, u,
+        /// u_raw, x1d, d and the plant's state; the same table, --json and exit status as the
+        /// FMU's run).
         #[arg(long)]
-        controller: Option<crate::controllers::ControllerKind>,
+        controller: Option<crate::baselines::ControllerKind>,
         /// Close the loop with this plant FMU (e.g. target/fmu/CartPole.fmu, FMI 2.0 or 3.0)
         /// instead of the built-in plant: the scenario's plant parameters, initial state and
         /// the plant settings the FMU has are its start values (CSV NAME-fmu-MODEL.csv).
@@ -81,10 +89,11 @@ pub enum UserCommand {
     /// Runs an SSP 1.0 file (FMI 2.0 or 3.0 components, their connections and parameter
     /// bindings) with a fixed-step Jacobi scheme: at each communication point every connected
     /// output is read, then every connected input set, then every component steps. Writes
-    /// DIR/NAME.csv with time and every connected variable as COMPONENT.VARIABLE. Without FILE,
-    /// packages the FMUs and writes target/ssp/ClosedLoop-CartPole.ssp,
-    /// ClosedLoop-CartPoleRapier.ssp and their -MeasuredForce variants (plant.u_applied to the
-    /// controller's u_applied, force_source = input).
+    /// DIR/NAME.csv with time and every connected variable as COMPONENT.VARIABLE. FILE is
+    /// needed: only `cargo xtask ssp` (without FILE) packages the FMUs and writes
+    /// target/ssp/ClosedLoop-CartPole.ssp, ClosedLoop-CartPoleRapier.ssp and their
+    /// -MeasuredForce variants (plant.u_applied to the controller's u_applied, force_source =
+    /// input).
     Ssp {
         /// The SSP file.
         file: Option<PathBuf>,
@@ -228,7 +237,8 @@ pub enum UserCommand {
         /// Python with fmpy for the comparison (default: .venv/bin/python if present).
         #[arg(long)]
         python: Option<PathBuf>,
-        /// The packaged FMI 2.0 PrnnAbc FMU to measure (default: build and package it).
+        /// The packaged FMI 2.0 PrnnAbc FMU to measure (default: the packaged PrnnAbc.fmu, see
+        /// --help of run; `cargo xtask bench` packages it first).
         #[arg(long)]
         fmu: Option<PathBuf>,
         /// A folder with the performance anchors ref_law.c (a C period of the law),
@@ -245,17 +255,31 @@ pub enum UserCommand {
     },
 }
 
-/// Parses `NAME=VALUE` start values.
-pub fn parse_starts(starts: &[String]) -> Result<Vec<(String, String)>> {
+/// Parses `NAME=VALUE` start values once into typed values, `parse` typing each by its
+/// variable's declared type; an error names the `--start` it refuses.
+pub fn parse_starts(
+    starts: &[String],
+    parse: impl Fn(&str, &str) -> Result<StartValue>,
+) -> Result<Vec<(String, StartValue)>> {
     starts
         .iter()
-        .map(|s| match s.split_once('=') {
-            Some((k, v)) if !k.trim().is_empty() => {
-                Ok((k.trim().to_string(), v.trim().to_string()))
-            }
-            _ => bail!("--start {s}: expected NAME=VALUE"),
+        .map(|s| {
+            let (name, text) = split_assignment(s)?;
+            let value = parse(&name, &text).with_context(|| format!("--start {s}"))?;
+            Ok((name, value))
         })
         .collect()
+}
+
+/// Parses the controller's `NAME=VALUE` start values ([`parse_starts`]), typed by the FMU's
+/// variable table and checked each as the FMU checks it ([`check_controller_start`]), for
+/// every controller alike.
+pub fn parse_controller_starts(starts: &[String]) -> Result<Vec<(String, StartValue)>> {
+    parse_starts(starts, |name, text| {
+        let value = parse_controller_start(name, text)?;
+        check_controller_start(name, &value)?;
+        Ok(value)
+    })
 }
 
 /// Where a command without `--fmu` gets the packaged FMUs: the installed `prnn-cosim` finds them
@@ -373,7 +397,7 @@ pub fn execute(command: UserCommand, source: &dyn FmuSource) -> Result<()> {
             json,
         } => {
             let sc = Scenario::load(&scenario)?;
-            let starts = parse_starts(&starts)?;
+            let sc = run::with_starts(&sc, &parse_controller_starts(&starts)?)?;
             let plants = match plant.as_deref() {
                 None => vec![sc.plant.kind],
                 Some("both") => PlantKind::ALL.to_vec(),
@@ -382,36 +406,31 @@ pub fn execute(command: UserCommand, source: &dyn FmuSource) -> Result<()> {
                     .map_err(|_| anyhow::anyhow!("--plant {p}: use analytic, rapier or both"))?],
             };
             let fmu_path = controller_fmu(fmu, source)?;
-            let fmu = fmi_import::Fmu::load(&fmu_path)?;
+            let fmu = import::Fmu::load(&fmu_path)?;
             let name = scenario
                 .file_stem()
                 .map(|s| s.to_string_lossy().into_owned())
                 .unwrap_or_else(|| "run".into());
-            if let Some(kind) = controller {
-                anyhow::ensure!(
-                    starts.is_empty(),
-                    "--start applies to the FMU's own run; with --controller, edit the scenario"
-                );
-                return run_controller(&fmu, &sc, &name, kind, &plants, &out);
-            }
+            // Every controller on the one closed loop: the FMU as the scenario sets it (the
+            // files NAME-PLANT.csv), or one of the master's (NAME-CONTROLLER-PLANT.csv).
+            let (controller, stem) = match controller {
+                Some(kind) => (
+                    Controller::Kind(kind, Some(&fmu)),
+                    format!("{name}-{}", kind.name()),
+                ),
+                None => (run::fmu_controller(&fmu, &name, log), name.clone()),
+            };
             if let Some(path) = plant_fmu {
                 anyhow::ensure!(
                     plant.is_none(),
                     "--plant and --plant-fmu exclude each other"
                 );
-                let plant_fmu = fmi_import::Fmu::load(&path)?;
-                let r = run::run_scenario_with_plant_fmu(
-                    &fmu,
-                    &plant_fmu,
-                    &sc,
-                    &name,
-                    sc.plant.kind,
-                    &starts,
-                    log,
-                )?;
+                let plant_fmu = import::Fmu::load(&path)?;
+                let r =
+                    run::run_controller_with_plant_fmu(controller, &plant_fmu, &sc, sc.plant.kind)?;
                 // The folder is made once the run has its results: a failed run leaves none.
                 create_out_dir(&out)?;
-                let csv = out.join(format!("{name}-fmu-{}.csv", plant_fmu.model_name));
+                let csv = out.join(format!("{stem}-fmu-{}.csv", plant_fmu.model_name));
                 output::write_csv(&csv, &r.columns, &r.rows)?;
                 let label = format!("plant FMU {}", plant_fmu.model_name);
                 report_runs(&name, &[(label, &r)], json)?;
@@ -420,18 +439,18 @@ pub fn execute(command: UserCommand, source: &dyn FmuSource) -> Result<()> {
             }
             let runs = plants
                 .iter()
-                .map(|&kind| run::run_scenario(&fmu, &sc, &name, kind, &starts, log))
+                .map(|&kind| run::run_controller(controller, &sc, kind))
                 .collect::<Result<Vec<_>>>()?;
             create_out_dir(&out)?;
             let mut written = Vec::new();
             for r in &runs {
-                let csv = out.join(format!("{name}-{}.csv", r.plant.name()));
+                let csv = out.join(format!("{stem}-{}.csv", r.plant.name()));
                 output::write_csv(&csv, &r.columns, &r.rows)?;
                 written.push(csv);
             }
             let refs: Vec<_> = runs.iter().collect();
-            let png = out.join(format!("{name}.png"));
-            output::plot(&png, &name, &refs)?;
+            let png = out.join(format!("{stem}.png"));
+            output::plot(&png, &stem, &refs)?;
             written.push(png);
             let labelled: Vec<(String, &run::RunResult)> = runs
                 .iter()
@@ -452,7 +471,7 @@ pub fn execute(command: UserCommand, source: &dyn FmuSource) -> Result<()> {
             starts,
             recording,
         } => {
-            let fmu = fmi_import::Fmu::load(&fmu)?;
+            let fmu = import::Fmu::load(&fmu)?;
             let (columns, rows) = output::read_csv(&input)?;
             let table = open_loop::InputTable::new(columns, rows.clone())?;
             let stop = match stop_time {
@@ -468,7 +487,7 @@ pub fn execute(command: UserCommand, source: &dyn FmuSource) -> Result<()> {
                 &table,
                 stop,
                 step_size,
-                &parse_starts(&starts)?,
+                &parse_starts(&starts, |name, text| fmu.parse_start(name, text))?,
                 recording,
             )?;
             if let Some(dir) = out_csv.parent().filter(|d| !d.as_os_str().is_empty()) {
@@ -525,7 +544,7 @@ pub fn execute(command: UserCommand, source: &dyn FmuSource) -> Result<()> {
             if !(sine_amplitude.is_finite() && sine_amplitude >= 0.0) {
                 bail!("--sine-amplitude must be a finite value >= 0, got {sine_amplitude}");
             }
-            let options = crate::estimator_sweep::Options {
+            let options = crate::studies::estimator_sweep::Options {
                 runs,
                 seed,
                 sine_amplitude,
@@ -534,8 +553,8 @@ pub fn execute(command: UserCommand, source: &dyn FmuSource) -> Result<()> {
                 threads: threads.map(|n| n as usize),
                 progress: true,
             };
-            let s = crate::estimator_sweep::run(&options, &out)?;
-            crate::estimator_sweep::print(&s);
+            let s = crate::studies::estimator_sweep::run(&options, &out)?;
+            crate::studies::estimator_sweep::print(&s);
             println!(
                 "wrote {} and {}",
                 out.join("runs.csv").display(),
@@ -556,7 +575,7 @@ pub fn execute(command: UserCommand, source: &dyn FmuSource) -> Result<()> {
             roa_points,
             quick,
         } => {
-            let options = crate::report::Options {
+            let options = crate::studies::report::Options {
                 out,
                 fmu: controller_fmu(fmu, source)?,
                 scenarios,
@@ -564,7 +583,7 @@ pub fn execute(command: UserCommand, source: &dyn FmuSource) -> Result<()> {
                 roa_points,
                 quick,
             };
-            let path = crate::report::run(&options)?;
+            let path = crate::studies::report::run(&options)?;
             println!("wrote {}", path.display());
             Ok(())
         }
@@ -581,12 +600,12 @@ pub fn execute(command: UserCommand, source: &dyn FmuSource) -> Result<()> {
                 }
                 return Ok(());
             };
-            let options = crate::ssp::Options {
+            let options = crate::master::ssp::Options {
                 stop_time,
                 step_size,
                 no_initial_exchange,
             };
-            let r = crate::ssp::run(&file, &options)?;
+            let r = crate::master::ssp::run(&file, &options)?;
             create_out_dir(&out)?;
             let name = file
                 .file_stem()
@@ -606,10 +625,16 @@ pub fn execute(command: UserCommand, source: &dyn FmuSource) -> Result<()> {
             rounds,
         } => {
             let fmu = controller_fmu(fmu, source)?;
-            crate::bench::run(&fmu, sweep.as_deref(), python.as_deref())?;
+            crate::studies::bench::run(&fmu, sweep.as_deref(), python.as_deref())?;
             if let Some(dir) = anchors {
-                let python = python.or_else(crate::bench::default_python);
-                crate::bench::anchors(&dir, &fmu, &anchor_sweep, python.as_deref(), rounds.max(1))?;
+                let python = python.or_else(crate::studies::bench::default_python);
+                crate::studies::bench::anchors(
+                    &dir,
+                    &fmu,
+                    &anchor_sweep,
+                    python.as_deref(),
+                    rounds.max(1),
+                )?;
             }
             Ok(())
         }
@@ -629,7 +654,7 @@ pub fn fall_time(r: &run::RunResult) -> Option<f64> {
     let x1 = r.column("plant.x1")?;
     t.iter()
         .zip(&x1)
-        .find(|(_, x)| !x.is_finite() || x.abs() >= crate::evaluate::FALL_ANGLE)
+        .find(|(_, x)| !x.is_finite() || x.abs() >= crate::master::evaluate::FALL_ANGLE)
         .map(|(t, _)| *t)
 }
 
@@ -700,45 +725,6 @@ fn fail_on_fall(name: &str, runs: &[(String, &run::RunResult)], allow_fall: bool
         "{name}: the pole fell ({}; |x1| reached pi/2); pass --allow-fall to accept a fallen run",
         fallen.join(", ")
     )
-}
-
-/// `run --controller`: the scenario with one of the master's controllers on each plant.
-fn run_controller(
-    fmu: &fmi_import::Fmu,
-    sc: &Scenario,
-    name: &str,
-    kind: crate::controllers::ControllerKind,
-    plants: &[PlantKind],
-    out: &std::path::Path,
-) -> Result<()> {
-    let columns: Vec<String> = [
-        "time", "u", "u_raw", "x1d", "d", "plant.x1", "plant.x2", "plant.xc", "plant.vc",
-    ]
-    .iter()
-    .map(|s| s.to_string())
-    .collect();
-    for &plant in plants {
-        let mut rows = Vec::new();
-        let o = crate::evaluate::evaluate(kind, Some(fmu), sc, plant, false, &mut |s| {
-            rows.push(vec![
-                s.t,
-                s.command.u,
-                s.command.u_raw,
-                s.reference.x1d,
-                s.disturbance,
-                s.state.x1,
-                s.state.x2,
-                s.state.xc,
-                s.state.vc,
-            ])
-        })?;
-        let csv = out.join(format!("{name}-{}-{}.csv", kind.name(), plant.name()));
-        create_out_dir(out)?;
-        output::write_csv(&csv, &columns, &rows)?;
-        println!("{name} ({}, {}): {o:?}", kind.name(), plant.name());
-        println!("  wrote {}", csv.display());
-    }
-    Ok(())
 }
 
 fn print_summary(s: &sweep::Summary, out: &std::path::Path) {

@@ -35,15 +35,14 @@
 //! ```
 //!
 //! `plant.actuator_lag` (tau, in s) and `plant.cart_friction` (F_c, in N) are dynamics that no
-//! controller models, for the analytic plant only ([`crate::unmodelled`]): the force on the cart
+//! controller models, for the analytic plant only ([`crate::master::unmodelled`]): the force on the cart
 //! is `u_a - F_c tanh(vc / v_s)` with `du_a/dt = (u - u_a) / tau`, `u_a(0) = 0`, and `v_s` =
-//! [`crate::unmodelled::FRICTION_VELOCITY`] (1e-3 m/s), a smooth Coulomb friction. Both default
+//! [`FRICTION_VELOCITY`] (1e-3 m/s), a smooth Coulomb friction. Both default
 //! to 0 (today's plant, to the bit), must be finite and >= 0, and must leave the RK4 substep
-//! `dt = step_size / analytic_substeps` within [`crate::unmodelled::STIFFNESS`]: `dt <= 2 tau`
+//! `dt = step_size / analytic_substeps` within [`STIFFNESS`]: `dt <= 2 tau`
 //! unless `tau = 0`, and `F_c dt <= 2 v_s m_c`. The rapier plant and plant FMUs refuse nonzero
 //! values (`plant.rapier.cart_friction` is rapier's own viscous friction, in N s/m).
 
-use crate::linear::Weights;
 use anyhow::{bail, Context, Result};
 use plant_rapier::RapierSettings;
 use prnn_abc::backstepping::Reference;
@@ -82,7 +81,7 @@ pub struct Scenario {
     pub plant: PlantSpec,
     /// What the controller's sensors add to the plant's state: set by sweeps (the parameters
     /// `noise_x1`, `noise_x2`, `noise_x2_dot`, `delay`), not by scenario files, and applied by
-    /// [`crate::evaluate::evaluate`] only.
+    /// [`crate::master::evaluate::evaluate`] only.
     #[serde(skip)]
     pub measurement: MeasurementSpec,
     /// The stage weights of the `lqr` and `mpc` baselines (set by sweeps with the parameter
@@ -359,11 +358,11 @@ pub struct PlantSpec {
     #[serde(default = "default_substeps")]
     pub analytic_substeps: u32,
     /// Time constant `tau` of a first-order lag between the command and the force on the cart,
-    /// in s (0: no lag). Analytic plant only ([`crate::unmodelled`]).
+    /// in s (0: no lag). Analytic plant only ([`crate::master::unmodelled`]).
     #[serde(default)]
     pub actuator_lag: f64,
     /// Coulomb friction force `F_c` at the cart, in N, smoothed as `F_c tanh(vc / v_s)` (0:
-    /// none). Analytic plant only ([`crate::unmodelled`]).
+    /// none). Analytic plant only ([`crate::master::unmodelled`]).
     #[serde(default)]
     pub cart_friction: f64,
     /// Settings of the rapier plant.
@@ -380,7 +379,7 @@ fn default_substeps() -> u32 {
 
 impl PlantSpec {
     /// Whether the plant has an actuator lag or a Coulomb friction (either nonzero): the analytic
-    /// plant is then [`crate::unmodelled::UnmodelledPlant`], and the other plants refuse it.
+    /// plant is then [`crate::master::unmodelled::UnmodelledPlant`], and the other plants refuse it.
     pub fn has_unmodelled_dynamics(&self) -> bool {
         self.actuator_lag != 0.0 || self.cart_friction != 0.0
     }
@@ -611,9 +610,8 @@ impl Scenario {
     }
 
     /// Checks `plant.actuator_lag` and `plant.cart_friction`: finite, >= 0, and within the RK4
-    /// substep's stiffness limit ([`crate::unmodelled::STIFFNESS`]).
+    /// substep's stiffness limit ([`STIFFNESS`]).
     fn validate_unmodelled(&self) -> Result<()> {
-        use crate::unmodelled::{FRICTION_VELOCITY, STIFFNESS};
         let p = &self.plant;
         for (k, v) in [
             ("plant.actuator_lag", p.actuator_lag),
@@ -649,34 +647,62 @@ impl Scenario {
     pub fn steps(&self) -> u64 {
         (self.stop_time / self.step_size).round() as u64
     }
+}
 
-    /// Whether the controller's start values set `force_source` to `input` (the item's name or
-    /// its value 1): the controller's estimator then takes the measured force `u_applied`, which
-    /// the master sets at every communication point to the force the plant applied over the
-    /// step that just ended.
-    pub fn measured_force(&self) -> bool {
-        self.controller
-            .get("force_source")
-            .is_some_and(StartValue::is_force_source_input)
-    }
+/// The declared type of a variable that a start value is typed by: how the text of a
+/// `--start NAME=VALUE` is read ([`StartValue::parse`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ValueKind {
+    /// A real number (FMI 2.0 Real, FMI 3.0 Float64).
+    Real,
+    /// An integer.
+    Integer,
+    /// A boolean.
+    Boolean,
+    /// An enumeration: an item's name or its value.
+    Enumeration,
 }
 
 impl StartValue {
-    /// Whether this value of `force_source` is the item `input` (by name or as 1).
-    pub fn is_force_source_input(&self) -> bool {
+    /// The start value of the text `text` for a variable of type `kind`: the value a scenario
+    /// file's `[controller]` table gives for the same literal (`4` for a Real variable is
+    /// `Real(4.0)`, an enumeration takes an item's name or its value). `name` is the variable's,
+    /// for the message.
+    pub fn parse(name: &str, text: &str, kind: ValueKind) -> Result<Self> {
+        let text = text.trim();
+        let bad = || anyhow::anyhow!("start value {name}={text}: not a valid {kind:?}");
+        Ok(match kind {
+            ValueKind::Real => Self::Real(text.parse().map_err(|_| bad())?),
+            ValueKind::Integer => Self::Integer(text.parse().map_err(|_| bad())?),
+            ValueKind::Boolean => match text {
+                "true" | "1" => Self::Boolean(true),
+                "false" | "0" => Self::Boolean(false),
+                _ => return Err(bad()),
+            },
+            ValueKind::Enumeration => match text.parse::<i64>() {
+                Ok(v) => Self::Integer(v),
+                Err(_) if !text.is_empty() => Self::Item(text.to_string()),
+                Err(_) => return Err(bad()),
+            },
+        })
+    }
+
+    /// The number this value holds, for a Real variable (an integer literal is accepted).
+    pub fn as_real(&self) -> Option<f64> {
         match self {
-            Self::Integer(v) => *v == 1,
-            Self::Item(name) => name == "input",
-            Self::Real(_) | Self::Boolean(_) => false,
+            Self::Real(v) => Some(*v),
+            Self::Integer(v) => Some(*v as f64),
+            Self::Boolean(_) | Self::Item(_) => None,
         }
     }
 }
 
-/// Whether the start value text `value` of `force_source` (e.g. from `--start`) is the item
-/// `input` (by name or as 1).
-pub fn is_force_source_input_text(value: &str) -> bool {
-    let value = value.trim();
-    value == "input" || value.parse::<i64>() == Ok(1)
+/// Splits a `NAME=VALUE` assignment (of `--start`) into its trimmed name and value text.
+pub fn split_assignment(s: &str) -> Result<(String, String)> {
+    match s.split_once('=') {
+        Some((k, v)) if !k.trim().is_empty() => Ok((k.trim().to_string(), v.trim().to_string())),
+        _ => bail!("--start {s}: expected NAME=VALUE"),
+    }
 }
 
 /// Checks that `duration` (s) is a whole number of communication steps `step` (s), to 1e-9
@@ -694,6 +720,48 @@ pub fn whole_steps(duration: f64, step: f64) -> Result<u64> {
     }
     Ok(whole as u64)
 }
+
+/// The quadratic stage cost `z' Q z + r u^2` of the `lqr` and `mpc` baselines.
+///
+/// The defaults are Bryson's rule for a tolerated angle error of 0.1 rad (`q_angle = 1/0.1^2`),
+/// a tolerated rate error of 1 rad/s (`q_rate = 1`) and a tolerated force of 10 N, the project's
+/// usual bound (`r = 1/10^2`). With the default model and a 1 ms step the gain is
+/// `K = [110 N/rad, 15.8 N s/rad]` and the closed-loop poles lie at `-11.6 +- 3.5j` 1/s: about
+/// twice as fast as the backstepping law with `c1 = c2 = 5` (error poles `-5 +- 1j` 1/s), with
+/// four times its angle gain (28.5 N/rad).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Weights {
+    /// Weight of the squared angle error, in 1/rad^2.
+    pub q_angle: f64,
+    /// Weight of the squared rate error, in 1/(rad/s)^2.
+    pub q_rate: f64,
+    /// Weight of the squared force, in 1/N^2.
+    pub r: f64,
+}
+
+impl Default for Weights {
+    fn default() -> Self {
+        Self {
+            q_angle: 100.0,
+            q_rate: 1.0,
+            r: 0.01,
+        }
+    }
+}
+
+impl Weights {
+    /// `Q = diag(q_angle, q_rate)`.
+    pub fn q(&self) -> nalgebra::Matrix2<f64> {
+        nalgebra::Matrix2::new(self.q_angle, 0.0, 0.0, self.q_rate)
+    }
+}
+
+/// The velocity scale `v_s` of the smooth Coulomb friction `F_c tanh(vc / v_s)`, in m/s.
+pub const FRICTION_VELOCITY: f64 = 1e-3;
+
+/// The largest `dt / tau` and `F_c dt / (v_s m_c)` (dimensionless, `dt` the RK4 substep in s)
+/// that a scenario may ask of the integrator (see the module documentation).
+pub const STIFFNESS: f64 = 2.0;
 
 #[cfg(test)]
 mod whole_steps_tests {

@@ -4,12 +4,12 @@
 use nalgebra::{Matrix2, Vector2};
 use prnn_abc::model::ModelParams;
 use prnn_abc::plant::Plant;
-use prnn_cosim::controllers::{
+use prnn_cosim::baselines::linear::{dare, PoleLinearisation, Weights};
+use prnn_cosim::baselines::{
     Adaptation, BaselineSettings, Command, ControlLaw, ControllerKind, Knowledge, Lqr, LqrAdaptive,
     Measurement, Mpc, MpcPath, MpcSettings,
 };
-use prnn_cosim::evaluate::evaluate;
-use prnn_cosim::linear::{dare, PoleLinearisation, Weights};
+use prnn_cosim::master::evaluate::evaluate;
 use prnn_cosim::scenario::{PlantKind, Scenario};
 use std::path::PathBuf;
 
@@ -323,7 +323,7 @@ fn drive<L: ControlLaw>(
     sc: &Scenario,
     after: &mut dyn FnMut(&L, f64),
 ) -> Vec<Command> {
-    let mut plant = prnn_cosim::run::analytic_plant(sc);
+    let mut plant = prnn_cosim::master::run::analytic_plant(sc);
     let h = sc.step_size;
     let mut commands = Vec::new();
     for k in 0..=sc.steps() {

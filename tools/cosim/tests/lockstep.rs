@@ -2,8 +2,8 @@
 //! on the analytic plant with equal and with different substeps, with a run that falls and ends
 //! early, and with a rapier plant beside an analytic one.
 
-use prnn_cosim::controllers::ControllerKind;
-use prnn_cosim::evaluate::{evaluate, evaluate_pair, Outcome};
+use prnn_cosim::baselines::ControllerKind;
+use prnn_cosim::master::evaluate::{evaluate, evaluate_pair, Outcome};
 use prnn_cosim::scenario::{PlantKind, Scenario, StartValue};
 use std::path::PathBuf;
 

@@ -5,12 +5,12 @@
 //! FMU for the PRNN-ABC variants).
 
 use nalgebra::{Complex, DMatrix, Matrix2, Matrix3, RowVector2, Vector2};
-use prnn_cosim::controllers::{BaselineSettings, ControllerKind, Lqr};
-use prnn_cosim::linear::PoleLinearisation;
-use prnn_cosim::margins::{
+use prnn_cosim::baselines::linear::PoleLinearisation;
+use prnn_cosim::baselines::{BaselineSettings, ControllerKind, Lqr};
+use prnn_cosim::scenario::{Scenario, StartValue};
+use prnn_cosim::studies::margins::{
     margins, margins_of_all, run_loop, table, LoopRun, MarginOptions, Margins, Perturbation,
 };
-use prnn_cosim::scenario::{Scenario, StartValue};
 use std::f64::consts::PI;
 use std::path::Path;
 use std::sync::OnceLock;
@@ -279,9 +279,9 @@ fn a_delay_just_above_the_margin_is_unstable_and_just_below_stable() {
 #[test]
 #[ignore = "about 10 s on two cores with the FMU; prints the table"]
 fn table_of_margins_at_default_gains() {
-    let fmu = prnn_cosim::cli::find_packaged("PrnnAbc.fmu", prnn_cosim::fmi_import::FmiVersion::V2)
+    let fmu = prnn_cosim::cli::find_packaged("PrnnAbc.fmu", prnn_cosim::import::FmiVersion::V2)
         .ok()
-        .map(|p| prnn_cosim::fmi_import::Fmu::load(&p).unwrap());
+        .map(|p| prnn_cosim::import::Fmu::load(&p).unwrap());
     let kinds: Vec<ControllerKind> = ControllerKind::ALL
         .into_iter()
         .filter(|k| fmu.is_some() || k.rls_mode().is_none())

@@ -1,10 +1,12 @@
-//! The co-simulation master against slaves made of closures: what it sets, when it steps, and
-//! that an error stops the run with the slave's message.
+//! The master's one closed loop against controller slaves made of closures: what it sets, when
+//! it steps, and that an error stops the run with the slave's message.
 
 use anyhow::anyhow;
-use prnn_abc::model::{CartPoleState, ModelParams};
-use prnn_abc::plant::{AnalyticPlant, Plant};
-use prnn_cosim::master::{run_closed_loop, ControllerPorts, Experiment, MockSlave, Slave};
+use prnn_abc::plant::Plant;
+use prnn_cosim::baselines::{ControlLaw, SlaveLaw};
+use prnn_cosim::master::run::analytic_plant;
+use prnn_cosim::master::{ClosedLoop, ControllerPorts, LoopPlant, MockSlave, Slave};
+use prnn_cosim::scenario::Scenario;
 use std::cell::RefCell;
 use std::collections::HashMap;
 use std::rc::Rc;
@@ -14,6 +16,44 @@ const NAMES: [&str; 7] = ["x1", "x2", "x2_dot", "x1d", "x1d_dot", "x1d_ddot", "u
 fn ports() -> ControllerPorts {
     let vr = |n: &str| Ok(NAMES.iter().position(|x| *x == n).unwrap() as u32);
     ControllerPorts::resolve(vr, &["u".to_string()]).unwrap()
+}
+
+/// A scenario of `steps` steps of `h` s from x1 = 0.1 rad, tracking a sine.
+fn scenario(steps: u32, h: f64) -> Scenario {
+    Scenario::parse(&format!(
+        "stop_time = {}\nstep_size = {h}\n[initial]\nx1 = 0.1\n\
+         [reference]\nkind = \"sine\"\namplitude = 0.05\nomega = 2.0\n",
+        f64::from(steps) * h
+    ))
+    .unwrap()
+}
+
+/// Runs the loop of `slave` with `ports` on the scenario's analytic plant; `observe` sees every
+/// point. Returns the plant's final state.
+fn run<S: Slave + 'static>(
+    slave: S,
+    ports: ControllerPorts,
+    sc: &Scenario,
+    observe: &mut dyn FnMut(&prnn_cosim::master::Sample<'_>),
+) -> anyhow::Result<prnn_abc::model::CartPoleState> {
+    let mut plant = analytic_plant(sc);
+    let mut law = Some(SlaveLaw::new(slave, ports, false));
+    let mut make = |m: &prnn_cosim::baselines::Measurement| {
+        let mut law = law.take().unwrap();
+        law.set_inputs(m)?;
+        Ok(Box::new(law) as Box<dyn ControlLaw>)
+    };
+    let run = ClosedLoop::with_law(
+        "mock",
+        &mut make,
+        (-10.0, 10.0),
+        false,
+        sc,
+        LoopPlant::Borrowed(&mut plant),
+        false,
+    )?;
+    run.run(observe)?;
+    Ok(plant.state())
 }
 
 /// A PD law `u = kp x1 + kd x2` as a mock slave that also records the times it was stepped at.
@@ -32,50 +72,43 @@ fn pd_slave(steps: Rc<RefCell<Vec<(f64, f64)>>>) -> MockSlave {
 }
 
 #[test]
-fn master_sets_the_plant_state_and_reference_and_steps_at_integer_multiples_of_h() {
+fn the_loop_sets_the_plant_state_and_reference_and_steps_at_integer_multiples_of_h() {
     let steps = Rc::new(RefCell::new(Vec::new()));
-    let mut slave = pd_slave(steps.clone());
-    let x0 = CartPoleState {
-        x1: 0.1,
-        ..CartPoleState::default()
-    };
-    let mut plant = AnalyticPlant::new(ModelParams::default(), x0, 4);
     let h = 1e-3;
-    let reference = |t: f64| prnn_abc::backstepping::Reference {
-        x1d: t,
-        x1d_dot: 1.0,
-        x1d_ddot: 0.0,
-    };
-    let no_d = |_: f64| 0.0;
-    let experiment = Experiment {
-        start_time: 0.0,
-        step_size: h,
-        steps: 3000,
-        reference: &reference,
-        disturbance: &no_d,
-    };
+    let sc = scenario(3000, h);
     let mut seen = Vec::new();
-    let mut shadow = AnalyticPlant::new(ModelParams::default(), x0, 4);
-    run_closed_loop(&mut slave, &ports(), &mut plant, &experiment, &mut |p| {
+    let mut last = None;
+    let mut shadow = analytic_plant(&sc);
+    let end = run(pd_slave(steps.clone()), ports(), &sc, &mut |p| {
         // The observer sees the state the slave was given, and the slave's force.
         assert_eq!(p.state, shadow.state());
-        assert_eq!(p.reference.x1d, p.t);
+        assert_eq!(p.reference, sc.reference.at(p.t));
         let u = 40.0 * p.state.x1 + 10.0 * p.state.x2;
-        assert_eq!(p.outputs[0], u);
+        assert_eq!(p.command.u, u);
+        assert_eq!(p.outputs, [u, u], "u and u_raw (the slave has no u_prnn)");
+        last = Some(p.state);
         shadow.set_force(u);
         shadow.step(h);
-        seen.push(p.k);
+        seen.push(p.t);
     })
     .unwrap();
-    assert_eq!(seen, (0..=3000).collect::<Vec<_>>());
+    assert_eq!(
+        seen,
+        (0..=3000).map(|k| k as f64 * h).collect::<Vec<_>>(),
+        "every point, the last included, at k h"
+    );
     let steps = steps.borrow();
     assert_eq!(steps.len(), 3000);
     for (k, &(t, step)) in steps.iter().enumerate() {
         assert_eq!(t, k as f64 * h, "time is an integer count of steps");
         assert_eq!(step, h);
     }
-    // With the reference ramp the PD law does not hold the pole, but the plant was driven by it.
-    assert_ne!(plant.state(), x0);
+    assert_eq!(
+        Some(end),
+        last,
+        "the plant ends at the last point, not stepped after it"
+    );
+    assert_ne!(end, analytic_plant(&sc).state(), "the plant was driven");
 }
 
 /// Every batch of (value reference, value) set on a slave, in order.
@@ -91,7 +124,7 @@ fn recording_slave(sets: Batches) -> RecordingSlave {
     RecordingSlave { inner, sets }
 }
 
-/// A mock slave that also records what the master sets, batch by batch.
+/// A mock slave that also records what the loop sets, batch by batch.
 struct RecordingSlave {
     inner: MockSlave,
     sets: Batches,
@@ -112,43 +145,30 @@ impl Slave for RecordingSlave {
 }
 
 #[test]
-fn with_u_applied_the_master_sets_the_force_it_held_over_the_last_step_and_otherwise_never() {
+fn with_u_applied_the_loop_sets_the_force_it_held_over_the_last_step_and_otherwise_never() {
     const U_APPLIED: u32 = 7;
-    let run = |ports: ControllerPorts| {
+    let sc = scenario(200, 1e-3);
+    let record = |ports: ControllerPorts| {
         let sets = Rc::new(RefCell::new(Vec::new()));
-        let mut slave = recording_slave(sets.clone());
-        let x0 = CartPoleState {
-            x1: 0.1,
-            ..CartPoleState::default()
-        };
-        let mut plant = AnalyticPlant::new(ModelParams::default(), x0, 4);
-        let r = |_: f64| prnn_abc::backstepping::Reference::default();
-        let d = |_: f64| 0.0;
-        let experiment = Experiment {
-            start_time: 0.0,
-            step_size: 1e-3,
-            steps: 200,
-            reference: &r,
-            disturbance: &d,
-        };
         let mut forces = Vec::new();
-        run_closed_loop(&mut slave, &ports, &mut plant, &experiment, &mut |p| {
-            forces.push(p.outputs[0])
+        run(recording_slave(sets.clone()), ports, &sc, &mut |p| {
+            forces.push(p.command.u)
         })
         .unwrap();
         let sets = sets.borrow().clone();
         (sets, forces)
     };
-    let (plain, forces) = run(ports());
-    assert_eq!(plain.len(), 201, "one batch per point");
+    let (plain, forces) = record(ports());
+    // The set-up's batch at initialization, then one per point.
+    assert_eq!(plain.len(), 202, "one batch per point");
     assert!(plain.iter().all(|b| b.iter().map(|&(vr, _)| vr).eq(0..6)));
-    let (fed, same_forces) = run(ports().with_u_applied(U_APPLIED));
+    let (fed, same_forces) = record(ports().with_u_applied(U_APPLIED));
     assert_eq!(
         fed.len(),
-        201,
+        202,
         "u_applied goes in the batch of the other inputs"
     );
-    for (k, (batch, plain_batch)) in fed.iter().zip(&plain).enumerate() {
+    for (k, (batch, plain_batch)) in fed.iter().skip(1).zip(&plain[1..]).enumerate() {
         assert_eq!(batch[..6], plain_batch[..], "the other inputs are the same");
         let held = if k == 0 { 0.0 } else { forces[k - 1] };
         assert_eq!(batch[6].0, U_APPLIED);
@@ -158,6 +178,7 @@ fn with_u_applied_the_master_sets_the_force_it_held_over_the_last_step_and_other
             "at point {k}: u_applied is the force held over the step that just ended"
         );
     }
+    assert_eq!(fed[0][6], (U_APPLIED, 0.0), "0 N before the first step");
     assert_eq!(forces, same_forces);
     assert!(
         forces.windows(2).all(|w| w[0] != w[1]),
@@ -167,7 +188,7 @@ fn with_u_applied_the_master_sets_the_force_it_held_over_the_last_step_and_other
 
 #[test]
 fn an_error_from_the_slave_stops_the_run_with_its_message() {
-    let mut slave = MockSlave {
+    let slave = MockSlave {
         values: HashMap::new(),
         output: Box::new(|_, _| Ok(0.0)),
         step: Box::new(|t, _, _| {
@@ -178,24 +199,11 @@ fn an_error_from_the_slave_stops_the_run_with_its_message() {
             }
         }),
     };
-    let mut plant = AnalyticPlant::new(ModelParams::default(), CartPoleState::default(), 1);
-    let r = |_: f64| prnn_abc::backstepping::Reference::default();
-    let d = |_: f64| 0.0;
-    let experiment = Experiment {
-        start_time: 0.0,
-        step_size: 1e-2,
-        steps: 100,
-        reference: &r,
-        disturbance: &d,
-    };
     let mut points = 0;
-    let err = run_closed_loop(&mut slave, &ports(), &mut plant, &experiment, &mut |_| {
-        points += 1
-    })
-    .unwrap_err();
+    let err = run(slave, ports(), &scenario(100, 1e-2), &mut |_| points += 1).unwrap_err();
     let text = format!("{err:#}");
     assert!(text.contains("the model blew up"), "{text}");
-    assert!(text.contains("t = 0.05"), "{text}");
+    assert!(text.contains("mock at t = 0.05 s"), "{text}");
     assert_eq!(points, 6, "no point after the failing step");
 }
 

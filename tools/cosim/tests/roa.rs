@@ -1,11 +1,11 @@
 //! The region-of-attraction map's orientation: every cell against a run from that very initial
 //! state, on a grid whose axes differ in length and values, so a transposed map fails.
 
-use prnn_cosim::controllers::ControllerKind;
-use prnn_cosim::evaluate::evaluate;
-use prnn_cosim::roa::grid_map;
+use prnn_cosim::baselines::ControllerKind;
+use prnn_cosim::master::evaluate::evaluate;
 use prnn_cosim::scenario::PlantKind;
-use prnn_cosim::sweep::Sweep;
+use prnn_cosim::studies::roa::grid_map;
+use prnn_cosim::studies::sweep::Sweep;
 
 #[test]
 fn every_cell_of_the_map_is_the_run_from_its_own_initial_state() {

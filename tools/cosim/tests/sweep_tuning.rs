@@ -1,10 +1,10 @@
 //! A sweep's `[tuning.<controller>]` tables: the named controller's runs take the values, every
 //! other value of every run stays as drawn, and bad tables are refused with their key.
 
-use prnn_cosim::controllers::ControllerKind;
-use prnn_cosim::evaluate::evaluate;
+use prnn_cosim::baselines::ControllerKind;
+use prnn_cosim::master::evaluate::evaluate;
 use prnn_cosim::scenario::PlantKind;
-use prnn_cosim::sweep::{self, RunValue, Sweep, PARAMETERS};
+use prnn_cosim::studies::sweep::{self, RunValue, Sweep, PARAMETERS};
 
 const SAMPLE: &str = r#"
 runs = 40

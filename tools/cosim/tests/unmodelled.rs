@@ -5,12 +5,12 @@
 
 use prnn_abc::model::{CartPoleState, ModelParams};
 use prnn_abc::plant::{AnalyticPlant, Plant};
-use prnn_cosim::controllers::ControllerKind;
-use prnn_cosim::evaluate::evaluate;
-use prnn_cosim::run::make_plant;
+use prnn_cosim::baselines::ControllerKind;
+use prnn_cosim::master::evaluate::evaluate;
+use prnn_cosim::master::run::make_plant;
+use prnn_cosim::master::unmodelled::{UnmodelledPlant, FRICTION_VELOCITY};
 use prnn_cosim::scenario::{PlantKind, Scenario};
-use prnn_cosim::sweep::{header, run_ids, RunValue, Sweep, METRICS, PARAMETERS};
-use prnn_cosim::unmodelled::{UnmodelledPlant, FRICTION_VELOCITY};
+use prnn_cosim::studies::sweep::{header, run_ids, RunValue, Sweep, METRICS, PARAMETERS};
 use std::path::PathBuf;
 
 fn root() -> PathBuf {

@@ -3,10 +3,10 @@
 //! each baseline. Divide by 1,000 for the cost of a period.
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use prnn_cosim::controllers::ControllerKind;
-use prnn_cosim::evaluate::evaluate;
-use prnn_cosim::fmi_import::Fmu;
-use prnn_cosim::sweep::Sweep;
+use prnn_cosim::baselines::ControllerKind;
+use prnn_cosim::import::Fmu;
+use prnn_cosim::master::evaluate::evaluate;
+use prnn_cosim::studies::sweep::Sweep;
 use std::hint::black_box;
 
 fn runs(c: &mut Criterion) {

@@ -10,7 +10,7 @@ use prnn_abc::rls::RlsMode;
 use prnn_abc::sim::{run_closed_loop, MetricsAccumulator, ReferenceSignal};
 use prnn_abc::{Controller, ControllerParams};
 use prnn_cosim::cli::{execute, exit_status, FmuSource, UserCommand};
-use prnn_cosim::fmi_import::FmiVersion;
+use prnn_cosim::import::FmiVersion;
 use std::cell::Cell;
 use std::path::PathBuf;
 use xtask::package;

@@ -11,10 +11,12 @@ use fmi_export::CoSimModel;
 use prnn_abc_fmu::PrnnAbcModel;
 use std::path::{Path, PathBuf};
 use std::process::Command;
+use std::sync::{mpsc, OnceLock};
+use std::time::{Duration, Instant};
 
 use crate::reference;
-pub use prnn_cosim::archive::write_zip;
-use prnn_cosim::fmi_import::{platform_of, FmiVersion};
+pub use prnn_cosim::import::archive::write_zip;
+use prnn_cosim::import::{platform_of, FmiVersion};
 
 /// The workspace's root folder.
 pub fn workspace_root() -> PathBuf {
@@ -49,6 +51,29 @@ pub fn out_dir(version: FmiVersion) -> PathBuf {
     }
 }
 
+/// How often [`stage`] repeats the line of a step that is still running.
+const HEARTBEAT: Duration = Duration::from_secs(60);
+
+/// Runs `work` as a stage of the packaging: prints `what` with the seconds since the first stage
+/// on standard error, and repeats it each minute while `work` runs, so that a cold build (many
+/// minutes of compiling) is never silent for long.
+fn stage<T>(what: &str, work: impl FnOnce() -> Result<T>) -> Result<T> {
+    static START: OnceLock<Instant> = OnceLock::new();
+    let start = *START.get_or_init(Instant::now);
+    eprintln!("[{:>4}s] {what}", start.elapsed().as_secs());
+    let (done, waiting) = mpsc::channel::<()>();
+    std::thread::scope(|scope| {
+        scope.spawn(move || {
+            while let Err(mpsc::RecvTimeoutError::Timeout) = waiting.recv_timeout(HEARTBEAT) {
+                eprintln!("[{:>4}s]   still: {what}", start.elapsed().as_secs());
+            }
+        });
+        let result = work();
+        drop(done);
+        result
+    })
+}
+
 /// A file of an FMU archive: (path inside the archive, contents).
 pub type ArchiveFile = (String, Vec<u8>);
 
@@ -65,29 +90,51 @@ const FMU_CRATES: [(&str, &str); 3] = [
 /// returns the path of the FMI 2.0 PrnnAbc.fmu.
 pub fn build_fmu(host_only: bool) -> Result<PathBuf> {
     let platforms = platforms_to_build(host_only);
+    let builds = 2 * platforms.len();
     let mut packed = Vec::new();
-    for version in [FmiVersion::V2, FmiVersion::V3] {
+    for (v, version) in [FmiVersion::V2, FmiVersion::V3].into_iter().enumerate() {
         let mut built = Vec::new();
-        for platform in &platforms {
-            built.push((*platform, build_libraries(platform, version, &[])?));
+        for (p, platform) in platforms.iter().enumerate() {
+            let what = format!(
+                "building the FMU libraries, FMI {} for {} ({}/{builds}; a cold build takes minutes)",
+                version.name(),
+                platform.rust_target,
+                v * platforms.len() + p + 1,
+            );
+            let libs = stage(&what, || build_libraries(platform, version, &[]))?;
+            built.push((*platform, libs));
         }
-        packed.push(pack::<PrnnAbcModel>(&built, "prnn_abc_fmu", version)?);
-        packed.push(pack::<CartPoleModel>(&built, "cart_pole_fmu", version)?);
-        packed.push(pack::<CartPoleRapierModel>(
-            &built,
-            "cart_pole_rapier_fmu",
-            version,
-        )?);
+        let what = format!(
+            "packing PrnnAbc, CartPole, CartPoleRapier (FMI {})",
+            version.name()
+        );
+        stage(&what, || {
+            packed.push(pack::<PrnnAbcModel>(&built, "prnn_abc_fmu", version)?);
+            packed.push(pack::<CartPoleModel>(&built, "cart_pole_fmu", version)?);
+            packed.push(pack::<CartPoleRapierModel>(
+                &built,
+                "cart_pole_rapier_fmu",
+                version,
+            )?);
+            Ok(())
+        })?;
     }
     let controller = out_dir(FmiVersion::V2).join("PrnnAbc.fmu");
-    let record = reference::record_closed_loop(&prnn_cosim::fmi_import::Fmu::load(&controller)?)?;
-    for (fmu, id, files) in &packed {
-        let mut all = files.clone();
-        let imported = prnn_cosim::fmi_import::Fmu::load(fmu)?;
-        all.extend(reference::reference_files(&imported, id, &record)?);
-        drop(imported);
-        write_zip(fmu, &all)?;
-    }
+    stage(
+        "recording the reference results into each FMU (FMI-LS-REF)",
+        || {
+            let record =
+                reference::record_closed_loop(&prnn_cosim::import::Fmu::load(&controller)?)?;
+            for (fmu, id, files) in &packed {
+                let mut all = files.clone();
+                let imported = prnn_cosim::import::Fmu::load(fmu)?;
+                all.extend(reference::reference_files(&imported, id, &record)?);
+                drop(imported);
+                write_zip(fmu, &all)?;
+            }
+            Ok(())
+        },
+    )?;
     Ok(controller)
 }
 
@@ -180,7 +227,7 @@ impl Platform {
 /// The platforms of the packaged FMUs, built on x86-64 Linux. FMI 2.0 names no platform for ARM
 /// Linux, and fmpy looks for an FMI 2.0 binary of any 64-bit Linux in `linux64`, which is the
 /// x86-64 one; so the FMI 2.0 FMUs carry the aarch64 library under the FMI 3.0 name
-/// `aarch64-linux` (the README's platform table says so).
+/// `aarch64-linux` (the platform table of docs/compatibility.md says so).
 pub const PLATFORMS: [Platform; 3] = [
     Platform {
         rust_target: "x86_64-unknown-linux-gnu",
@@ -451,16 +498,16 @@ fn build_host_libraries(version: FmiVersion) -> Result<PathBuf> {
 
 /// Writes `target/ssp/ClosedLoop-CartPole.ssp`, `target/ssp/ClosedLoop-CartPoleRapier.ssp` and
 /// their measured-force variants `ClosedLoop-CartPole-MeasuredForce.ssp`,
-/// `ClosedLoop-CartPoleRapier-MeasuredForce.ssp` ([`prnn_cosim::ssp::Variant`]) from the
+/// `ClosedLoop-CartPoleRapier-MeasuredForce.ssp` ([`prnn_cosim::master::ssp::Variant`]) from the
 /// packaged FMI 2.0 FMUs of `target/fmu/` (which must exist); returns their paths.
 pub fn write_shipped_ssp() -> Result<Vec<PathBuf>> {
     let fmu_dir = out_dir(FmiVersion::V2);
     let out_dir = target_dir().join("ssp");
     let mut written = Vec::new();
-    for variant in prnn_cosim::ssp::Variant::ALL {
+    for variant in prnn_cosim::master::ssp::Variant::ALL {
         for plant in ["CartPole", "CartPoleRapier"] {
             let out = out_dir.join(format!("{}.ssp", variant.name(plant)));
-            prnn_cosim::ssp::write_ssp(
+            prnn_cosim::master::ssp::write_ssp(
                 &out,
                 plant,
                 variant,

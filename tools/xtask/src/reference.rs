@@ -14,8 +14,8 @@
 use anyhow::{Context, Result};
 use prnn_abc::model::{CartPoleState, ModelParams};
 use prnn_abc::plant::{AnalyticPlant, Plant};
-use prnn_cosim::fmi_import::Fmu;
-use prnn_cosim::open_loop::{self, InputTable};
+use prnn_cosim::import::Fmu;
+use prnn_cosim::master::open_loop::{self, InputTable};
 
 /// The folder of the FMI-LS-REF files inside an FMU.
 pub const LS_REF_DIR: &str = "extra/org.fmi-standard.fmi-ls-ref";

@@ -2,14 +2,15 @@
 //! project's requirements; scenario-file errors name the key; the measured force
 //! (`force_source = input`) gives the command's results to the bit in the master's loops.
 
-use prnn_cosim::controllers::ControllerKind;
-use prnn_cosim::evaluate::{evaluate, Sample};
-use prnn_cosim::fmi_import::Fmu;
-use prnn_cosim::master::{self, ControllerPorts, Experiment, Slave};
-use prnn_cosim::run::{
-    make_plant, measured_force_input, run_scenario, run_scenario_with_plant_fmu, RunResult,
+use prnn_abc::ForceSource;
+use prnn_cosim::baselines::{
+    controller_params, measured_force_input, ControlLaw, ControllerKind, ControllerPorts, SlaveLaw,
 };
-use prnn_cosim::scenario::{PlantKind, Scenario};
+use prnn_cosim::import::Fmu;
+use prnn_cosim::master::evaluate::{evaluate, Sample};
+use prnn_cosim::master::run::{run_scenario, run_scenario_with_plant_fmu, with_starts, RunResult};
+use prnn_cosim::master::{ClosedLoop, LoopPlant, Slave};
+use prnn_cosim::scenario::{PlantKind, Scenario, StartValue};
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
@@ -79,7 +80,7 @@ fn start_value_overrides_reach_the_fmu() {
         &scenario,
         "c1",
         PlantKind::Analytic,
-        &[("c1".into(), "4".into())],
+        &[("c1".into(), StartValue::Integer(4))],
         false,
     )
     .unwrap();
@@ -91,7 +92,7 @@ fn start_value_overrides_reach_the_fmu() {
         &scenario,
         "bad",
         PlantKind::Analytic,
-        &[("c9".into(), "4".into())],
+        &[("c9".into(), StartValue::Integer(4))],
         false,
     )
     .unwrap_err();
@@ -99,16 +100,26 @@ fn start_value_overrides_reach_the_fmu() {
 }
 
 #[test]
-fn an_fmu_error_stops_the_run_with_the_fmus_message() {
+fn start_values_the_fmu_refuses_stop_the_run_with_the_fmus_message() {
     let fmu = Fmu::load(fmu_path()).unwrap();
     let mut scenario = Scenario::load(&root().join("scenarios/regulation-0.2.toml")).unwrap();
     scenario
         .controller
-        .insert("u_min".into(), prnn_cosim::scenario::StartValue::Real(20.0));
+        .insert("u_min".into(), StartValue::Real(20.0));
     let err = run_scenario(&fmu, &scenario, "bad", PlantKind::Analytic, &[], false).unwrap_err();
     let text = format!("{err:#}");
-    assert!(text.contains("fmi2ExitInitializationMode"), "{text}");
-    assert!(text.contains("u_max"), "{text}");
+    // The FMU's own judgement of the set, as its fmi2ExitInitializationMode gives it.
+    let mut instance = fmu.instantiate("direct", false).unwrap();
+    instance.enter_initialization(0.0, Some(1.0)).unwrap();
+    for (key, value) in &scenario.controller {
+        instance.set_start(key, value).unwrap();
+    }
+    let direct = format!("{:#}", instance.exit_initialization().unwrap_err());
+    let message = "invalid parameter u_max = 10: must be > u_min = 20";
+    assert!(
+        text.contains(message) && direct.contains(message),
+        "{text} / {direct}"
+    );
 }
 
 #[test]
@@ -148,7 +159,7 @@ fn bad_scenario_files_give_errors_naming_the_key() {
 
 #[test]
 fn every_shipped_scenario_parses() {
-    let files = prnn_cosim::demo::scenario_files(&root().join("scenarios")).unwrap();
+    let files = prnn_cosim::studies::demo::scenario_files(&root().join("scenarios")).unwrap();
     assert!(files.len() >= 7);
     for f in files {
         Scenario::load(&f).unwrap();
@@ -157,7 +168,8 @@ fn every_shipped_scenario_parses() {
 
 #[test]
 fn the_readme_scenario_example_parses() {
-    let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
+    // The master's guide carries the example scenario file.
+    let readme = std::fs::read_to_string(root().join("tools/cosim/README.md")).unwrap();
     let start = readme.find("```toml\n").expect("a TOML example") + "```toml\n".len();
     let end = start + readme[start..].find("```").unwrap();
     let scenario = Scenario::parse(&readme[start..end]).unwrap();
@@ -210,17 +222,26 @@ fn adaptation_pair() -> (Scenario, Scenario) {
 fn the_measured_force_scenario_gives_adaptations_results_to_the_bit() {
     let fmu = Fmu::load(fmu_path()).unwrap();
     let (command, measured) = adaptation_pair();
-    assert!(measured.measured_force() && !command.measured_force());
+    let fed = |sc: &Scenario| {
+        let params = controller_params(&sc.controller, None).unwrap();
+        measured_force_input(&fmu, &params)
+    };
+    let force_source = |sc: &Scenario| {
+        controller_params(&sc.controller, None)
+            .unwrap()
+            .force_source
+    };
+    assert_eq!(force_source(&measured), ForceSource::Input);
+    assert_eq!(force_source(&command), ForceSource::Command);
     let u_applied = fmu.variable("u_applied").unwrap().vr;
-    assert_eq!(measured_force_input(&fmu, &measured, &[]), Some(u_applied));
-    assert_eq!(measured_force_input(&fmu, &command, &[]), None);
+    assert_eq!(fed(&measured), Some(u_applied));
+    assert_eq!(fed(&command), None);
     // A --start override has the last word.
-    let to = |v: &str| [("force_source".to_string(), v.to_string())];
-    assert_eq!(
-        measured_force_input(&fmu, &command, &to("1")),
-        Some(u_applied)
-    );
-    assert_eq!(measured_force_input(&fmu, &measured, &to("command")), None);
+    let to = |v: StartValue| [("force_source".to_string(), v)];
+    let command_1 = with_starts(&command, &to(StartValue::Integer(1))).unwrap();
+    assert_eq!(fed(&command_1), Some(u_applied));
+    let measured_command = with_starts(&measured, &to(StartValue::Item("command".into()))).unwrap();
+    assert_eq!(fed(&measured_command), None);
 
     // `run` and `demo`: the built-in plants, and the packaged CartPole FMU as the plant.
     let plant_fmu = Fmu::load(&fmu_path().with_file_name("CartPole.fmu")).unwrap();
@@ -268,7 +289,7 @@ fn the_measured_force_scenario_gives_adaptations_results_to_the_bit() {
 /// The FMU as a slave of the master's loop, with the measured force it is given replaced by
 /// `edit` of it.
 struct EditedForce<'a> {
-    inner: prnn_cosim::fmi_import::Instance<'a>,
+    inner: prnn_cosim::import::Instance<'a>,
     u_applied: u32,
     edit: fn(f64) -> f64,
 }
@@ -299,40 +320,41 @@ impl Slave for EditedForce<'_> {
 /// The final `theta2_hat` of the measured-force scenario on the analytic plant through the
 /// master's loop, with the measured force the master sets replaced by `edit` of it.
 fn final_theta2_with(fmu: &Fmu, scenario: &Scenario, edit: fn(f64) -> f64) -> f64 {
-    let mut instance = fmu.instantiate("edited", false).unwrap();
-    instance
-        .enter_initialization(0.0, Some(scenario.stop_time))
-        .unwrap();
-    for (key, value) in &scenario.controller {
-        instance.set_start_value(key, &value.to_string()).unwrap();
-    }
+    let params = controller_params(&scenario.controller, None).unwrap();
+    let u_applied = measured_force_input(fmu, &params).expect("the measured force is fed");
     let outputs = ["u".to_string(), "theta2_hat".to_string()];
-    let u_applied = measured_force_input(fmu, scenario, &[]).expect("the measured force is fed");
     let ports = ControllerPorts::resolve(|n| Ok(fmu.variable(n)?.vr), &outputs)
         .unwrap()
         .with_u_applied(u_applied);
-    let mut plant = make_plant(scenario, PlantKind::Analytic).unwrap();
-    let reference = |t: f64| scenario.reference.at(t);
-    let disturbance = |t: f64| scenario.disturbance.at(t);
-    master::set_controller_inputs(&mut instance, &ports, plant.as_ref(), &reference(0.0)).unwrap();
-    instance.exit_initialization().unwrap();
-    let mut slave = EditedForce {
-        inner: instance,
-        u_applied,
-        edit,
+    let mut make = |first: &prnn_cosim::baselines::Measurement| {
+        let mut instance = fmu.instantiate("edited", false)?;
+        instance.enter_initialization(0.0, Some(scenario.stop_time))?;
+        for (key, value) in &scenario.controller {
+            instance.set_start(key, value)?;
+        }
+        let slave = EditedForce {
+            inner: instance,
+            u_applied,
+            edit,
+        };
+        let mut law = SlaveLaw::new(slave, ports.clone(), true);
+        law.set_inputs(first)?;
+        law.slave_mut().inner.exit_initialization()?;
+        Ok(Box::new(law) as Box<dyn ControlLaw + '_>)
     };
-    let experiment = Experiment {
-        start_time: 0.0,
-        step_size: scenario.step_size,
-        steps: scenario.steps(),
-        reference: &reference,
-        disturbance: &disturbance,
-    };
-    let mut last = f64::NAN;
-    master::run_closed_loop(&mut slave, &ports, plant.as_mut(), &experiment, &mut |p| {
-        last = p.outputs[1]
-    })
+    let plant = LoopPlant::new(scenario, PlantKind::Analytic).unwrap();
+    let run = ClosedLoop::with_law(
+        "edited",
+        &mut make,
+        (params.u_min, params.u_max),
+        false,
+        scenario,
+        plant,
+        false,
+    )
     .unwrap();
+    let mut last = f64::NAN;
+    run.run(&mut |p| last = p.outputs[1]).unwrap();
     last
 }
 

@@ -3,7 +3,7 @@
 //! u_applied and bind force_source = input, and the force the controller is given is exactly
 //! the one the plant applied over the last step.
 
-use prnn_cosim::ssp::{self, Options, SspRun, Variant};
+use prnn_cosim::master::ssp::{self, Options, SspRun, Variant};
 use std::io::Read;
 use std::path::PathBuf;
 use std::sync::OnceLock;

@@ -1,7 +1,7 @@
 //! Sweeps: sweeps/smoke.toml whole against its 4 shards merged, the merge's refusals, the batch
 //! systems' environment variables and the sample's independence of sharding.
 
-use prnn_cosim::sweep::{merge, read_rows, run, Options, Shard, Sweep};
+use prnn_cosim::studies::sweep::{merge, read_rows, run, Options, Shard, Sweep};
 use std::path::{Path, PathBuf};
 
 fn root() -> PathBuf {
@@ -149,15 +149,20 @@ fn a_misspelled_controller_in_a_sweep_file_is_an_error_when_the_file_is_read() {
     let text = "[parameters]\ncontroller = [\"lqr\", \"exact-qp\", \"lqr\", \"lqrr\"]\n\
                 x1 = [0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8]\n\
                 x2 = [0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9]\n";
-    let e = format!("{:#}", prnn_cosim::sweep::Sweep::parse(text).unwrap_err());
+    let e = format!(
+        "{:#}",
+        prnn_cosim::studies::sweep::Sweep::parse(text).unwrap_err()
+    );
     assert!(
         e.contains("parameters.controller") && e.contains("lqrr") && e.contains("exact-qp"),
         "{e}"
     );
     let e = format!(
         "{:#}",
-        prnn_cosim::sweep::Sweep::parse("[parameters]\nplant = [\"analytic\", \"rapeir\"]\n")
-            .unwrap_err()
+        prnn_cosim::studies::sweep::Sweep::parse(
+            "[parameters]\nplant = [\"analytic\", \"rapeir\"]\n"
+        )
+        .unwrap_err()
     );
     assert!(
         e.contains("parameters.plant") && e.contains("rapeir"),
@@ -176,8 +181,8 @@ fn every_draw_has_its_own_noise_and_every_controller_of_a_draw_the_same() {
     assert_eq!(seeds[0], seeds[1], "the two controllers of draw 0");
     assert_ne!(seeds[0], seeds[2], "draws 0 and 1");
     let ids: Vec<usize> = (0..sw.len()).collect();
-    let runs = prnn_cosim::sweep::run_ids(&sw, &ids, None, Some(1), None).unwrap();
-    let again = prnn_cosim::sweep::run_ids(&sw, &ids, None, Some(2), None).unwrap();
+    let runs = prnn_cosim::studies::sweep::run_ids(&sw, &ids, None, Some(1), None).unwrap();
+    let again = prnn_cosim::studies::sweep::run_ids(&sw, &ids, None, Some(2), None).unwrap();
     let effort: Vec<f64> = runs.iter().map(|(_, o)| o.integral_u2).collect();
     assert_ne!(
         effort[0], effort[2],

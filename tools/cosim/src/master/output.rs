@@ -1,0 +1,196 @@
+//! Run output: CSV files in the style of fmpy's (quoted header names, one row per communication
+//! point) and PNG figures with plotters.
+
+use crate::master::run::RunResult;
+use anyhow::{Context, Result};
+use plotters::prelude::*;
+use std::path::Path;
+
+/// Writes `columns` and `rows` as CSV: a header of quoted names, then plain numbers.
+pub fn write_csv(path: &Path, columns: &[String], rows: &[Vec<f64>]) -> Result<()> {
+    let mut w = csv::WriterBuilder::new()
+        .quote_style(csv::QuoteStyle::NonNumeric)
+        .from_path(path)
+        .with_context(|| format!("creating {}", path.display()))?;
+    w.write_record(columns)?;
+    for row in rows {
+        w.write_record(row.iter().map(|v| format!("{v:?}")))?;
+    }
+    w.flush()?;
+    Ok(())
+}
+
+/// Reads a CSV with a header row of names and numeric rows.
+pub fn read_csv(path: &Path) -> Result<(Vec<String>, Vec<Vec<f64>>)> {
+    let mut r =
+        csv::Reader::from_path(path).with_context(|| format!("opening {}", path.display()))?;
+    let columns: Vec<String> = r.headers()?.iter().map(|s| s.trim().to_string()).collect();
+    let mut rows = Vec::new();
+    for (i, record) in r.records().enumerate() {
+        let record = record?;
+        let row = record
+            .iter()
+            .map(|s| s.trim().parse::<f64>())
+            .collect::<Result<Vec<_>, _>>()
+            .with_context(|| format!("{} line {}: not a number", path.display(), i + 2))?;
+        if row.len() != columns.len() {
+            anyhow::bail!(
+                "{} line {}: {} values for {} columns",
+                path.display(),
+                i + 2,
+                row.len(),
+                columns.len()
+            );
+        }
+        rows.push(row);
+    }
+    Ok((columns, rows))
+}
+
+const PLANT_COLORS: [RGBColor; 2] = [RGBColor(31, 119, 180), RGBColor(214, 39, 40)];
+const THETA_COLORS: [RGBColor; 3] = [
+    RGBColor(44, 160, 44),
+    RGBColor(148, 103, 189),
+    RGBColor(255, 127, 14),
+];
+
+fn range_of(series: &[&[f64]], pad: f64) -> (f64, f64) {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for s in series {
+        for &v in s.iter().filter(|v| v.is_finite()) {
+            lo = lo.min(v);
+            hi = hi.max(v);
+        }
+    }
+    if !lo.is_finite() {
+        return (-1.0, 1.0);
+    }
+    let span = (hi - lo).max(1e-3 * (1.0 + hi.abs().max(lo.abs())));
+    (lo - pad * span, hi + pad * span)
+}
+
+/// One curve of a panel: label, values (one per time point) and style.
+struct Curve {
+    label: String,
+    values: Vec<f64>,
+    style: ShapeStyle,
+}
+
+/// Draws one panel of time series, with horizontal guide lines at `guides`.
+fn panel(
+    area: &DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>,
+    caption: &str,
+    time: &[f64],
+    curves: &[Curve],
+    guides: &[f64],
+) -> Result<()> {
+    let t_end = time.last().copied().unwrap_or(1.0);
+    let mut all: Vec<&[f64]> = curves.iter().map(|c| c.values.as_slice()).collect();
+    all.push(guides);
+    let (lo, hi) = range_of(&all, 0.06);
+    let mut chart = ChartBuilder::on(area)
+        .margin(10)
+        .x_label_area_size(30)
+        .y_label_area_size(70)
+        .caption(caption, ("sans-serif", 18))
+        .build_cartesian_2d(0.0..t_end, lo..hi)?;
+    chart.configure_mesh().x_desc("t / s").draw()?;
+    for &g in guides {
+        chart.draw_series(LineSeries::new([(0.0, g), (t_end, g)], BLACK.mix(0.5)))?;
+    }
+    for c in curves {
+        let style = c.style;
+        chart
+            .draw_series(LineSeries::new(
+                time.iter().copied().zip(c.values.iter().copied()),
+                style,
+            ))?
+            .label(c.label.as_str())
+            .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], style));
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .draw()?;
+    Ok(())
+}
+
+/// Draws the figure of one scenario: angle with reference, force with its bounds, phi, and the
+/// estimates relative to the true values; the runs of several plants are overlaid.
+pub fn plot(path: &Path, title: &str, runs: &[&RunResult]) -> Result<()> {
+    let root = BitMapBackend::new(path, (1100, 1300)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let (header, body) = root.split_vertically(50);
+    header.titled(title, ("sans-serif", 24))?;
+    let panels = body.split_evenly((4, 1));
+    let time = runs[0].column("time").unwrap_or_default();
+    let per_plant = |name: &str, column: &str| -> Vec<Curve> {
+        runs.iter()
+            .enumerate()
+            .map(|(i, r)| Curve {
+                label: format!("{name} ({})", r.plant.name()),
+                values: r.column(column).unwrap_or_default(),
+                style: PLANT_COLORS[i % 2].stroke_width(1),
+            })
+            .collect()
+    };
+
+    let mut angle = vec![Curve {
+        label: "x1d".into(),
+        values: runs[0].column("x1d").unwrap_or_default(),
+        style: BLACK.stroke_width(1),
+    }];
+    angle.extend(per_plant("x1", "plant.x1"));
+    panel(&panels[0], "pole angle x1 / rad", &time, &angle, &[])?;
+
+    let (u_min, u_max) = runs[0].bounds;
+    panel(
+        &panels[1],
+        "force u / N with bounds",
+        &time,
+        &per_plant("u", "u"),
+        &[u_min, u_max],
+    )?;
+    panel(
+        &panels[2],
+        "network state phi",
+        &time,
+        &per_plant("phi", "phi"),
+        &[],
+    )?;
+
+    let mut estimates = Vec::new();
+    for (i, r) in runs.iter().enumerate() {
+        for (j, name) in ["theta1_hat", "theta2_hat", "theta3_hat"]
+            .iter()
+            .enumerate()
+        {
+            let color = THETA_COLORS[j];
+            estimates.push(Curve {
+                label: format!("{name} ({})", r.plant.name()),
+                values: r
+                    .column(name)
+                    .unwrap_or_default()
+                    .iter()
+                    .map(|x| x / r.true_theta[j])
+                    .collect(),
+                style: if i == 0 {
+                    color.stroke_width(2)
+                } else {
+                    color.mix(0.5).stroke_width(1)
+                },
+            });
+        }
+    }
+    panel(
+        &panels[3],
+        "RLS estimates / true values (1 = exact)",
+        &time,
+        &estimates,
+        &[1.0],
+    )?;
+    root.present()
+        .with_context(|| format!("writing {}", path.display()))?;
+    Ok(())
+}

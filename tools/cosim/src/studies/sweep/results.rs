@@ -1,0 +1,154 @@
+//! A sweep's results: the rows of `runs.csv` and the summary per controller.
+
+use super::file::{RunValue, METRICS, PARAMETERS};
+use super::shard::Shard;
+use crate::master::evaluate::Outcome;
+use anyhow::{Context, Result};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::path::Path;
+
+/// Aggregates of one controller over a sweep.
+#[derive(Debug, Clone, Default, Serialize, Deserialize, PartialEq)]
+pub struct ControllerSummary {
+    /// Runs.
+    pub runs: usize,
+    /// Runs in which the pole fell.
+    pub fell: usize,
+    /// Fraction of runs balanced within 5 s (not fallen, `balance_time <= 5` s).
+    pub success_rate: f64,
+    /// Mean of `rms_error_after_5s` over the runs in which the pole did not fall, in rad.
+    pub mean_rms_error_after_5s: f64,
+    /// Largest `rms_error_after_5s` over the runs in which the pole did not fall, in rad.
+    pub max_rms_error_after_5s: f64,
+    /// Largest `time_outside_bound` of the raw command, in s.
+    pub max_time_outside_bound: f64,
+}
+
+/// `summary.json`.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Summary {
+    /// The sweep's description.
+    pub description: String,
+    /// Runs of the whole sweep.
+    pub total_runs: usize,
+    /// The part run here (`None`: the whole sweep, or a merge).
+    pub shard: Option<Shard>,
+    /// Runs in this folder.
+    pub runs: usize,
+    /// Control periods simulated, in total.
+    pub periods: u64,
+    /// Wall time in s (a merge: the sum over its parts).
+    pub wall_time_s: f64,
+    /// Worker threads (a merge: the most of its parts).
+    pub threads: usize,
+    /// Control periods per second of wall time.
+    pub periods_per_second: f64,
+    /// Aggregates per controller.
+    pub controllers: BTreeMap<String, ControllerSummary>,
+}
+
+/// The header of `runs.csv`.
+pub fn header() -> Vec<String> {
+    std::iter::once("id")
+        .chain(PARAMETERS.iter().map(|(k, _)| *k))
+        .chain(METRICS)
+        .map(String::from)
+        .collect()
+}
+
+pub(super) fn row(id: usize, values: &[RunValue], o: &Outcome) -> Vec<String> {
+    let mut r = vec![id.to_string()];
+    r.extend(values.iter().map(|v| v.to_string()));
+    // `{:?}` of an f64 is its shortest round-trip form, with an exponent for small and large
+    // magnitudes.
+    r.extend([
+        o.fell.to_string(),
+        format!("{:?}", o.settling_time),
+        format!("{:?}", o.overshoot_percent),
+        format!("{:?}", o.max_abs_u),
+        format!("{:?}", o.time_outside_bound),
+        format!("{:?}", o.rms_error_after_5s),
+        format!("{:?}", o.integral_u2),
+        format!("{:?}", o.max_abs_x1),
+        format!("{:?}", o.balance_time),
+        o.periods.to_string(),
+    ]);
+    r
+}
+
+/// The per-controller aggregates of `runs.csv` rows.
+pub fn aggregate(
+    header: &[String],
+    rows: &[Vec<String>],
+) -> Result<BTreeMap<String, ControllerSummary>> {
+    let col = |name: &str| {
+        header
+            .iter()
+            .position(|c| c == name)
+            .with_context(|| format!("runs.csv has no column {name}"))
+    };
+    let (c, fell, bal, rms, out) = (
+        col("controller")?,
+        col("fell")?,
+        col("balance_time")?,
+        col("rms_error_after_5s")?,
+        col("time_outside_bound")?,
+    );
+    // (summary, balanced runs, sum and count of the RMS errors of the runs that did not fall)
+    let mut map: BTreeMap<String, (ControllerSummary, usize, f64, usize)> = BTreeMap::new();
+    for r in rows {
+        let f = |i: usize| r[i].parse::<f64>().unwrap_or(f64::NAN);
+        let entry = map.entry(r[c].clone()).or_default();
+        entry.0.runs += 1;
+        let fallen = r[fell] == "true";
+        entry.0.fell += usize::from(fallen);
+        entry.0.max_time_outside_bound = entry.0.max_time_outside_bound.max(f(out));
+        if !fallen && f(bal) <= 5.0 {
+            entry.1 += 1;
+        }
+        let e = f(rms);
+        if !fallen && e.is_finite() {
+            entry.2 += e;
+            entry.3 += 1;
+            entry.0.max_rms_error_after_5s = entry.0.max_rms_error_after_5s.max(e);
+        }
+    }
+    Ok(map
+        .into_iter()
+        .map(|(k, (mut s, ok, sum, n))| {
+            s.success_rate = ok as f64 / s.runs as f64;
+            s.mean_rms_error_after_5s = if n > 0 { sum / n as f64 } else { f64::NAN };
+            (k, s)
+        })
+        .collect())
+}
+
+pub(super) fn write_rows(path: &Path, header: &[String], rows: &[Vec<String>]) -> Result<()> {
+    let mut w =
+        csv::Writer::from_path(path).with_context(|| format!("writing {}", path.display()))?;
+    w.write_record(header)?;
+    for r in rows {
+        w.write_record(r)?;
+    }
+    w.flush()?;
+    Ok(())
+}
+
+/// Reads `runs.csv`: its header and rows.
+pub fn read_rows(path: &Path) -> Result<(Vec<String>, Vec<Vec<String>>)> {
+    let mut r =
+        csv::Reader::from_path(path).with_context(|| format!("reading {}", path.display()))?;
+    let header = r.headers()?.iter().map(String::from).collect();
+    let rows = r
+        .records()
+        .map(|rec| Ok(rec?.iter().map(String::from).collect()))
+        .collect::<Result<Vec<Vec<String>>>>()
+        .with_context(|| format!("reading {}", path.display()))?;
+    Ok((header, rows))
+}
+
+pub(super) fn write_summary(path: &Path, s: &Summary) -> Result<()> {
+    std::fs::write(path, serde_json::to_string_pretty(s)? + "\n")
+        .with_context(|| format!("writing {}", path.display()))
+}
