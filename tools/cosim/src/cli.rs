@@ -155,13 +155,19 @@ pub enum UserCommand {
         /// Run only part K of N (K from 0 to N-1): the runs with (id + id / N) mod N = K.
         #[arg(long, value_name = "K/N")]
         shard: Option<sweep::Shard>,
-        /// The number of parts when the index comes from JOB_COMPLETION_INDEX.
+        /// The number of parts when the index comes from JOB_COMPLETION_INDEX or
+        /// SLURM_ARRAY_TASK_ID (an error without either: use --shard K/N).
         #[arg(long, value_name = "N")]
         shards: Option<usize>,
         /// The controller FMU (default: $PRNN_COSIM_FMU_DIR/PrnnAbc.fmu, else
         /// target/fmu/PrnnAbc.fmu; `cargo xtask` builds and packages it).
         #[arg(long)]
         fmu: Option<PathBuf>,
+        /// Finish an interrupted run of this sweep in --out: keep the runs its
+        /// runs.partial.csv holds and run only the missing ones (without a partial file: a
+        /// whole run). Put it in a batch script that may be requeued.
+        #[arg(long)]
+        resume: bool,
     },
     /// Joins sweep shards into exactly the rows of the whole sweep; fails on a missing or
     /// repeated run.
@@ -505,12 +511,18 @@ pub fn execute(command: UserCommand, source: &dyn FmuSource) -> Result<()> {
             shard,
             shards,
             fmu,
+            resume,
         } => {
             let sw = sweep::Sweep::load(&file)?;
             let shard = match shard {
                 Some(s) => Some(s),
                 None => sweep::Shard::from_env(|k| std::env::var(k).ok(), shards)?,
             };
+            if let (Some(n), None) = (shards, shard) {
+                bail!(
+                    "--shards {n} without a shard index: neither JOB_COMPLETION_INDEX nor SLURM_ARRAY_TASK_ID is set; give --shard K/{n}"
+                );
+            }
             let needs_fmu = (0..sw.len()).any(|i| {
                 sweep::run_scenario(&sw.values(i)).is_ok_and(|(k, _, _)| k.rls_mode().is_some())
             });
@@ -524,6 +536,7 @@ pub fn execute(command: UserCommand, source: &dyn FmuSource) -> Result<()> {
                 shard,
                 fmu,
                 progress: true,
+                resume,
             };
             let s = sweep::run(&sw, &out, &options)?;
             print_summary(&s, &out);
@@ -604,6 +617,7 @@ pub fn execute(command: UserCommand, source: &dyn FmuSource) -> Result<()> {
                 stop_time,
                 step_size,
                 no_initial_exchange,
+                limits: crate::import::ImportLimits::DEFAULT,
             };
             let r = crate::master::ssp::run(&file, &options)?;
             create_out_dir(&out)?;

@@ -17,5 +17,25 @@ struct Cli {
 }
 
 fn main() -> std::process::ExitCode {
+    restore_sigpipe();
     exit_status(execute(Cli::parse().command, &Find))
 }
+
+/// A closed stdout (`prnn-cosim run ... --json | head`) ends the program quietly, as it ends
+/// every Unix filter: Rust ignores SIGPIPE and would panic on the failed write instead.
+#[cfg(unix)]
+fn restore_sigpipe() {
+    extern "C" {
+        fn signal(signum: i32, handler: usize) -> usize;
+    }
+    const SIGPIPE: i32 = 13;
+    const SIG_DFL: usize = 0;
+    // SAFETY: installs the default action for SIGPIPE before any thread is started.
+    unsafe {
+        signal(SIGPIPE, SIG_DFL);
+    }
+}
+
+/// Windows has no SIGPIPE.
+#[cfg(not(unix))]
+fn restore_sigpipe() {}

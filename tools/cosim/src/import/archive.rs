@@ -1,8 +1,201 @@
-//! Zip archives, the container of FMU and SSP files: writing one, and the plain-words error for
-//! one that cannot be unpacked. The bottom floor of the master, with no dependency above it.
+//! Zip archives, the container of FMU and SSP files: unpacking one that nobody here wrote, within
+//! stated limits ([`ImportLimits`]), and writing one. The bottom floor of the master, with no
+//! dependency above it.
+//!
+//! An archive from a supplier is read as hostile: before anything is written, every entry's name
+//! is checked (no `..`, no absolute path, no symbolic link, no name twice in the central
+//! directory) and the sizes the central directory states are held against the limits; while an
+//! entry is inflated, no more than its stated size is accepted, so an entry whose stated size
+//! lies is refused rather than written. Nothing is written outside the folder unpacked into.
 
-use anyhow::Result;
+use anyhow::{bail, Result};
+use std::collections::BTreeSet;
+use std::io::{Read, Write};
 use std::path::Path;
+
+/// The limits an archive (FMU or SSP) and the XML inside it are held to. The defaults are
+/// generous for any real FMU (ours unpack to about 2 MB) and small against a machine.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ImportLimits {
+    /// The sum of the entries' unpacked sizes, in bytes (default 1 GiB).
+    pub max_unpacked_bytes: u64,
+    /// The largest ratio of an entry's unpacked to its compressed size, for entries above
+    /// 1 MiB unpacked (default 1000; deflate cannot exceed about 1032).
+    pub max_ratio: u64,
+    /// The number of entries (default 10,000).
+    pub max_entries: usize,
+    /// The size of a model description or system structure, in bytes (default 64 MiB).
+    pub max_description_bytes: u64,
+    /// How deep XML elements may nest (default 256; FMI model descriptions nest about 6 deep).
+    pub max_depth: usize,
+    /// The number of variables of a model description (default 100,000).
+    pub max_variables: usize,
+}
+
+impl ImportLimits {
+    /// The defaults stated on each field.
+    pub const DEFAULT: Self = Self {
+        max_unpacked_bytes: 1 << 30,
+        max_ratio: 1000,
+        max_entries: 10_000,
+        max_description_bytes: 64 << 20,
+        max_depth: 256,
+        max_variables: 100_000,
+    };
+}
+
+impl Default for ImportLimits {
+    fn default() -> Self {
+        Self::DEFAULT
+    }
+}
+
+/// Entries at most this large (unpacked, in bytes) are not held to [`ImportLimits::max_ratio`]:
+/// a small file of repeated bytes compresses well and is harmless.
+const RATIO_FLOOR: u64 = 1 << 20;
+
+/// Unpacks the archive `path` into the folder `into`, refusing, with a one-line message naming
+/// the archive and what is wrong with it, an archive that breaks `limits` or has an entry that
+/// could write outside `into`.
+pub fn unpack(path: &Path, into: &Path, limits: &ImportLimits) -> Result<()> {
+    let shown = path.display();
+    let size = std::fs::metadata(path)
+        .map_err(|e| anyhow::anyhow!("opening {shown}: {e}"))?
+        .len();
+    if size > limits.max_unpacked_bytes {
+        bail!(
+            "{shown}: {size} bytes, more than the limit of {} bytes for an archive",
+            limits.max_unpacked_bytes
+        );
+    }
+    let bytes = std::fs::read(path).map_err(|e| anyhow::anyhow!("opening {shown}: {e}"))?;
+    if let Some(name) = duplicate_name(&bytes) {
+        bail!("{shown}: the entry {name} is in the archive twice");
+    }
+    let mut zip =
+        zip::ZipArchive::new(std::io::Cursor::new(&bytes[..])).map_err(|e| unzip_error(path, e))?;
+    if zip.len() > limits.max_entries {
+        bail!(
+            "{shown}: {} entries, more than the limit of {}",
+            zip.len(),
+            limits.max_entries
+        );
+    }
+    // First every entry's name and stated size, so that nothing is written for a refused one.
+    let mut total: u64 = 0;
+    let mut names = BTreeSet::new();
+    for i in 0..zip.len() {
+        let entry = zip.by_index_raw(i).map_err(|e| unzip_error(path, e))?;
+        let name = entry.name().to_string();
+        check_name(&name).map_err(|why| anyhow::anyhow!("{shown}: the entry {name} {why}"))?;
+        if entry.is_symlink() {
+            bail!("{shown}: the entry {name} is a symbolic link (refused: it could point outside the archive)");
+        }
+        if !names.insert(name.trim_end_matches('/').to_string()) {
+            bail!("{shown}: the entry {name} is in the archive twice");
+        }
+        let size = entry.size();
+        total = total.saturating_add(size);
+        if total > limits.max_unpacked_bytes {
+            bail!(
+                "{shown}: unpacks to more than the limit of {} bytes (at the entry {name}, {size} bytes): refused as a zip bomb",
+                limits.max_unpacked_bytes
+            );
+        }
+        let packed = entry.compressed_size().max(1);
+        if size > RATIO_FLOOR && size / packed > limits.max_ratio {
+            bail!(
+                "{shown}: the entry {name} inflates {} times ({packed} bytes to {size}), more than the limit of {}: refused as a zip bomb",
+                size / packed,
+                limits.max_ratio
+            );
+        }
+    }
+    for i in 0..zip.len() {
+        let mut entry = zip.by_index(i).map_err(|e| unzip_error(path, e))?;
+        let name = entry.name().to_string();
+        let target = into.join(&name);
+        if entry.is_dir() {
+            std::fs::create_dir_all(&target)?;
+            continue;
+        }
+        if let Some(parent) = target.parent() {
+            std::fs::create_dir_all(parent)?;
+        }
+        let stated = entry.size();
+        let mut out = std::fs::File::create(&target)?;
+        // One byte more than stated: an entry that inflates past its stated size is caught.
+        let copied = copy_limited(&mut entry, &mut out, stated + 1)
+            .map_err(|e| anyhow::anyhow!("{shown}: unpacking the entry {name}: {e}"))?;
+        if copied > stated {
+            bail!("{shown}: the entry {name} states {stated} bytes but inflates to more than {stated}");
+        }
+        if copied < stated {
+            bail!("{shown}: the entry {name} states {stated} bytes but inflates to {copied}");
+        }
+    }
+    Ok(())
+}
+
+/// Copies at most `limit` bytes from `from` to `to`; the number copied.
+fn copy_limited(from: &mut impl Read, to: &mut impl Write, limit: u64) -> std::io::Result<u64> {
+    std::io::copy(&mut from.take(limit), to)
+}
+
+/// Why an entry name is refused, if it is: a name that is absolute, climbs with `..` or is not
+/// a plain relative path (the zip format uses `/`; a `\` or a drive letter is a Windows path).
+fn check_name(name: &str) -> std::result::Result<(), &'static str> {
+    if name.is_empty() {
+        return Err("has an empty name");
+    }
+    let drive = name.as_bytes().get(1) == Some(&b':');
+    if name.starts_with('/') || name.starts_with('\\') || drive {
+        return Err(
+            "has an absolute path (refused: it would be written outside the archive's folder)",
+        );
+    }
+    if name.split(['/', '\\']).any(|part| part == "..") {
+        return Err(
+            "climbs out with .. (refused: it would be written outside the archive's folder)",
+        );
+    }
+    Ok(())
+}
+
+/// The first name that the central directory of the zip archive `bytes` lists twice, if one is
+/// (the zip library keeps one entry per name and would hide the other). An archive whose end
+/// record cannot be found is left to the zip library to refuse.
+fn duplicate_name(bytes: &[u8]) -> Option<String> {
+    const END: [u8; 4] = [0x50, 0x4b, 0x05, 0x06];
+    const ENTRY: [u8; 4] = [0x50, 0x4b, 0x01, 0x02];
+    let u16_at = |at: usize| -> Option<usize> {
+        Some(u16::from_le_bytes(bytes.get(at..at + 2)?.try_into().ok()?) as usize)
+    };
+    let u32_at = |at: usize| -> Option<usize> {
+        Some(u32::from_le_bytes(bytes.get(at..at + 4)?.try_into().ok()?) as usize)
+    };
+    // The end record is the last 22 bytes, followed by a comment of at most 65,535 bytes.
+    let from = bytes.len().saturating_sub(22 + 65_535);
+    let end = (from..bytes.len().saturating_sub(21))
+        .rev()
+        .find(|&i| bytes[i..i + 4] == END)?;
+    let count = u16_at(end + 10)?;
+    let mut at = u32_at(end + 16)?;
+    let mut seen = BTreeSet::new();
+    for _ in 0..count {
+        if bytes.get(at..at + 4)? != ENTRY {
+            return None;
+        }
+        let (name_len, extra, comment) = (u16_at(at + 28)?, u16_at(at + 30)?, u16_at(at + 32)?);
+        let name = String::from_utf8_lossy(bytes.get(at + 46..at + 46 + name_len)?);
+        let name = name.trim_end_matches('/').to_string();
+        if !seen.insert(name.clone()) {
+            return Some(name);
+        }
+        at += 46 + name_len + extra + comment;
+    }
+    None
+}
 
 /// The one-line error for an archive `path` (an FMU or SSP file) that cannot be unpacked: "not a
 /// zip archive" for a file that is none, else what went wrong, without the zip library's terms.
@@ -10,7 +203,7 @@ pub fn unzip_error(path: &Path, e: zip::result::ZipError) -> anyhow::Error {
     match e {
         zip::result::ZipError::InvalidArchive(_) | zip::result::ZipError::UnsupportedArchive(_) => {
             anyhow::anyhow!(
-                "{}: not a zip archive (FMU and SSP files are zip archives)",
+                "{}: not a zip archive, or a damaged one (FMU and SSP files are zip archives)",
                 path.display()
             )
         }
@@ -19,7 +212,8 @@ pub fn unzip_error(path: &Path, e: zip::result::ZipError) -> anyhow::Error {
     }
 }
 
-/// Writes a deflated zip archive holding `files` (path inside the archive, contents).
+/// Writes a deflated zip archive holding `files` (path inside the archive, contents), through a
+/// temporary name beside it, renamed when whole.
 pub fn write_zip(path: &Path, files: &[(String, Vec<u8>)]) -> Result<()> {
     let tmp = path.with_extension("fmu.partial");
     {

@@ -5,11 +5,15 @@
 //! status becomes an `Err` carrying the FMU's message.
 
 pub mod archive;
+pub mod binary;
 pub mod fmi2;
 pub mod fmi3;
 pub mod instance;
 pub mod logger;
 pub mod model_description;
+pub mod xml_check;
+
+pub use archive::ImportLimits;
 
 pub use instance::*;
 pub use logger::{status_name, LogMessage, LogSink};
@@ -19,7 +23,7 @@ use anyhow::{anyhow, bail, Context, Result};
 use fmi2::{load_api2, parse2};
 use fmi3::{load_api3, parse3};
 use libloading::Library;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// The root element's `fmiVersion`, read before the version's own parser runs.
 #[derive(serde::Deserialize)]
@@ -34,17 +38,20 @@ struct Root {
 
 impl Fmu {
     /// Unzips `path` into a temporary folder, reads the model description and loads the binary
-    /// of this platform. An FMU of a version or kind this importer cannot run (FMI 1.0, Model
-    /// Exchange only) is refused with a one-line reason.
+    /// of this platform, within the default [`ImportLimits`]. An FMU of a version or kind this
+    /// importer cannot run (FMI 1.0, Model Exchange only) is refused with a one-line reason.
     pub fn load(path: &Path) -> Result<Self> {
+        Self::load_with(path, &ImportLimits::DEFAULT)
+    }
+
+    /// [`Fmu::load`] within `limits`. Nothing of the FMU is trusted before it is loaded: the
+    /// archive is unpacked by [`archive::unpack`], its model description checked by
+    /// [`xml_check`] and its variables for names and value references given twice, and the
+    /// binary by [`binary::check`]; each refusal is one line naming the FMU.
+    pub fn load_with(path: &Path, limits: &ImportLimits) -> Result<Self> {
         let dir = tempfile::Builder::new().prefix("fmu-").tempdir()?;
-        let file =
-            std::fs::File::open(path).with_context(|| format!("opening {}", path.display()))?;
-        zip::ZipArchive::new(file)
-            .and_then(|mut z| z.extract(dir.path()))
-            .map_err(|e| crate::import::archive::unzip_error(path, e))?;
-        let xml = std::fs::read_to_string(dir.path().join("modelDescription.xml"))
-            .with_context(|| format!("{}: reading modelDescription.xml", path.display()))?;
+        archive::unpack(path, dir.path(), limits)?;
+        let xml = xml_check::read_checked(path, dir.path(), "modelDescription.xml", limits)?;
         let root: Root = quick_xml::de::from_str(&xml).map_err(|e| {
             anyhow!(
                 "{}: modelDescription.xml is not an FMI model description: {e}",
@@ -80,14 +87,21 @@ impl Fmu {
             .with_context(|| format!("{}: reading the enumeration types", path.display()))?;
         let units = units::unit_by_variable(&xml)
             .with_context(|| format!("{}: reading the units", path.display()))?;
-        let binary = binary_path(dir.path(), version, &model_identifier)?;
-        // SAFETY: loading a shared library runs its initialisers; an FMU is trusted code.
+        distinct(&variables, version)
+            .map_err(|why| anyhow!("{}: modelDescription.xml {why}", path.display()))?;
+        let (platform, suffix) = platform_of(version)?;
+        let shown = format!("binaries/{platform}/{model_identifier}.{suffix}");
+        let binary = dir.path().join(&shown);
+        binary::check(&binary, &shown).map_err(|why| anyhow!("{}: {why}", path.display()))?;
+        // SAFETY: loading a shared library runs its initialisers; an FMU is trusted code once
+        // its archive, description and binary have passed the checks above.
         let library = unsafe { Library::new(&binary) }
-            .with_context(|| format!("loading {}", binary.display()))?;
+            .map_err(|e| anyhow!("{}: loading {shown}: {e}", path.display()))?;
         let api = match version {
-            FmiVersion::V2 => Api::V2(load_api2(&library)?),
-            FmiVersion::V3 => Api::V3(load_api3(&library)?),
-        };
+            FmiVersion::V2 => load_api2(&library).map(Api::V2),
+            FmiVersion::V3 => load_api3(&library).map(Api::V3),
+        }
+        .map_err(|e| anyhow!("{}: {e}", path.display()))?;
         Ok(Self {
             version,
             model_name,
@@ -102,14 +116,32 @@ impl Fmu {
     }
 }
 
-fn binary_path(dir: &Path, version: FmiVersion, id: &str) -> Result<PathBuf> {
-    let (platform, suffix) = platform_of(version)?;
-    let path = dir
-        .join("binaries")
-        .join(platform)
-        .join(format!("{id}.{suffix}"));
-    if !path.is_file() {
-        bail!("the FMU has no binary binaries/{platform}/{id}.{suffix}");
+/// Refuses variables that share a name, or a value reference where the standard forbids it: in
+/// FMI 3.0 every value reference is one variable's; in FMI 2.0 an alias shares its value
+/// reference with variables of the same base type only.
+fn distinct(variables: &[ImportedVariable], version: FmiVersion) -> Result<()> {
+    let mut names = std::collections::BTreeSet::new();
+    let mut by_vr = std::collections::BTreeMap::new();
+    for v in variables {
+        if !names.insert(v.name.as_str()) {
+            bail!("declares the variable {} twice", v.name);
+        }
+        if let Some(first) = by_vr.insert(v.vr, v) {
+            let alias = version == FmiVersion::V2 && first.base_type == v.base_type;
+            if !alias {
+                bail!(
+                    "gives the value reference {} to both {} and {}{}",
+                    v.vr,
+                    first.name,
+                    v.name,
+                    if version == FmiVersion::V2 {
+                        " of different types (an FMI 2.0 alias has its variable's type)"
+                    } else {
+                        " (FMI 3.0 value references are unique)"
+                    }
+                );
+            }
+        }
     }
-    Ok(path)
+    Ok(())
 }

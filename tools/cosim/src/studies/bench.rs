@@ -272,6 +272,7 @@ pub fn run(fmu: &Path, sweep: Option<&Path>, python: Option<&Path>) -> Result<()
             shard: None,
             fmu: Some(fmu_path.to_path_buf()),
             progress: false,
+            resume: false,
         };
         let s = crate::studies::sweep::run(&sw, out.path(), &options)?;
         println!(

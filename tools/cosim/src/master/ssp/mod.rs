@@ -25,6 +25,18 @@
 //! feedthrough (`u` depends on `x1`, `x2` at the same instant) therefore sees the inputs set at
 //! `t - h`: one step of delay on the plant-to-controller-to-plant path, as in libcosim.
 //!
+//! Algebraic loops (a cycle of connections through outputs with direct feedthrough) are
+//! therefore handled, not refused: every loop is broken by that step of delay. In
+//! initialization mode the connections are propagated as many times as there are connections,
+//! which settles every chain; a loop is not iterated to a fixed point there, and the values it
+//! holds after the last pass are the start of the run. A connection from a component to itself
+//! is refused ([`parse_system_structure`]): it would feed a component's output to its own input a step late.
+//!
+//! The archive is read as hostile ([`crate::import::archive::unpack`]): an SSP file is unpacked
+//! and its system structure checked within [`Options::limits`], a component whose source is
+//! not in the archive (or lies outside it) is refused by name, and each component's FMU is
+//! loaded within the same limits.
+//!
 //! Because of that delay the force the plant applies over `[t, t + h]` (the `u` read at `t`,
 //! computed from the inputs of `t - h`) is not the command the controller remembers for its
 //! estimator (its `u` at the inputs of `t`): in this scheme the two variants differ slightly,
@@ -38,7 +50,7 @@ pub mod write;
 pub use read::*;
 pub use write::*;
 
-use crate::import::{BaseType, Fmu};
+use crate::import::{BaseType, Fmu, ImportLimits};
 use anyhow::{anyhow, ensure, Context, Result};
 use std::path::Path;
 
@@ -133,6 +145,8 @@ pub struct Options {
     /// fmpy.ssp does). Without it, the connections are propagated in initialization mode (each
     /// connection once per connection, in file order, so that chains settle) and at `t0`.
     pub no_initial_exchange: bool,
+    /// The limits the SSP archive, its system structure and each component's FMU are held to.
+    pub limits: ImportLimits,
 }
 
 /// The record of an SSP run.
@@ -152,14 +166,32 @@ pub struct SspRun {
 /// at every communication point (inputs as set at that point, outputs as read).
 pub fn run(path: &Path, options: &Options) -> Result<SspRun> {
     let dir = tempfile::Builder::new().prefix("ssp-").tempdir()?;
-    let file = std::fs::File::open(path).with_context(|| format!("opening {}", path.display()))?;
-    zip::ZipArchive::new(file)
-        .and_then(|mut z| z.extract(dir.path()))
-        .map_err(|e| crate::import::archive::unzip_error(path, e))?;
-    let xml = std::fs::read_to_string(dir.path().join("SystemStructure.ssd"))
-        .with_context(|| format!("{}: reading SystemStructure.ssd", path.display()))?;
+    crate::import::archive::unpack(path, dir.path(), &options.limits)?;
+    let xml = crate::import::xml_check::read_checked(
+        path,
+        dir.path(),
+        "SystemStructure.ssd",
+        &options.limits,
+    )?;
     let ssd = parse_system_structure(&xml)
         .with_context(|| format!("{}: SystemStructure.ssd", path.display()))?;
+    for c in &ssd.components {
+        let source = dir.path().join(&c.source);
+        ensure!(
+            !c.source.split(['/', '\\']).any(|part| part == "..") && !c.source.starts_with('/'),
+            "{}: component {}: its source {} lies outside the archive",
+            path.display(),
+            c.name,
+            c.source
+        );
+        ensure!(
+            source.is_file(),
+            "{}: component {}: its source {} is not in the archive",
+            path.display(),
+            c.name,
+            c.source
+        );
+    }
     let t0 = ssd.start_time;
     let stop = options
         .stop_time
@@ -186,7 +218,7 @@ pub fn run(path: &Path, options: &Options) -> Result<SspRun> {
         .components
         .iter()
         .map(|c| {
-            Fmu::load(&dir.path().join(&c.source))
+            Fmu::load_with(&dir.path().join(&c.source), &options.limits)
                 .with_context(|| format!("component {} ({})", c.name, c.source))
         })
         .collect::<Result<Vec<_>>>()?;

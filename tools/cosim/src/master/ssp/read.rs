@@ -183,8 +183,9 @@ pub struct SystemStructure {
     pub step_size: Option<f64>,
 }
 
-/// Parses a `SystemStructure.ssd`. Nested systems, connections to the system's own connectors
-/// and parameter bindings in separate `.ssv` files are refused with a message.
+/// Parses a `SystemStructure.ssd`. Nested systems, connections to the system's own connectors,
+/// a connection from a component to itself and parameter bindings in separate `.ssv` files are
+/// refused with a message.
 pub fn parse_system_structure(xml: &str) -> Result<SystemStructure> {
     let ssd: SsdIn = quick_xml::de::from_str(xml).context("not an SSP 1.0 system structure")?;
     ensure!(
@@ -245,6 +246,15 @@ pub fn parse_system_structure(xml: &str) -> Result<SystemStructure> {
             })
         })
         .collect::<Result<Vec<_>>>()?;
+    for c in &connections {
+        let name = &components[c.from].name;
+        ensure!(
+            c.from != c.to,
+            "connection {name}.{} <- {name}.{}: connects the component {name} to itself (refused: its own output would reach its input a step late)",
+            c.input,
+            c.output
+        );
+    }
     let step_size = ssd
         .system
         .annotations

@@ -229,6 +229,8 @@ fn run_sample(
 ) -> Result<SampleReport> {
     let sw = Sweep::parse(text).with_context(|| format!("the sample {name}"))?;
     let t = Instant::now();
+    // The report owns its folders: rows an interrupted report left are run again.
+    let _ = std::fs::remove_file(dir.join(sweep::partial::PARTIAL));
     let (_, outcomes) = sweep::run_with_outcomes(
         &sw,
         dir,
@@ -237,6 +239,7 @@ fn run_sample(
             shard: None,
             fmu: Some(fmu.to_path_buf()),
             progress: true,
+            resume: false,
         },
     )?;
     let draws = (0..sw.len()).map(|i| sw.draw(i)).max().map_or(0, |d| d + 1);

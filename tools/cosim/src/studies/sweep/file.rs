@@ -135,6 +135,19 @@ fn run_value(key: &str, v: &toml::Value) -> Result<RunValue> {
 }
 
 impl Sweep {
+    /// A hash of the sweep's definition (description, sample, axes, tunings; FNV-1a 64 over
+    /// their debug text), recorded in each shard's summary and partial rows: shards and partial
+    /// rows of different sweeps are told apart by it.
+    pub fn hash(&self) -> u64 {
+        let text = format!(
+            "{:?}",
+            (&self.description, &self.sample, &self.axes, &self.tuning)
+        );
+        text.bytes().fold(0xcbf2_9ce4_8422_2325, |h, b| {
+            (h ^ b as u64).wrapping_mul(0x0000_0100_0000_01b3)
+        })
+    }
+
     /// Parses a sweep from TOML text.
     pub fn parse(text: &str) -> Result<Self> {
         let f: SweepFile = toml::from_str(text)?;

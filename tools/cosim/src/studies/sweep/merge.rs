@@ -9,6 +9,18 @@ use std::path::{Path, PathBuf};
 /// missing or repeated run, or on shards of different sweeps.
 pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<Summary> {
     ensure!(!dirs.is_empty(), "sweep-merge: no folders given");
+    let same = |a: &Path, b: &Path| match (a.canonicalize(), b.canonicalize()) {
+        (Ok(a), Ok(b)) => a == b,
+        _ => false,
+    };
+    if let Some(input) = dirs.iter().find(|d| same(d, out)) {
+        bail!(
+            "--out {} is one of the shards being merged ({}): choose another folder",
+            out.display(),
+            input.display()
+        );
+    }
+    let mut first: Option<Summary> = None;
     let mut header: Option<Vec<String>> = None;
     let mut by_id: BTreeMap<usize, (Vec<String>, usize)> = BTreeMap::new();
     let mut total = None;
@@ -19,6 +31,28 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<Summary> {
             .with_context(|| format!("reading {}", dir.join("summary.json").display()))?;
         let s: Summary = serde_json::from_str(&text)
             .with_context(|| format!("parsing {}", dir.join("summary.json").display()))?;
+        if dir.join(super::partial::PARTIAL).exists() {
+            bail!(
+                "{}: this shard is not finished ({} is there): run it again with --resume first",
+                dir.display(),
+                super::partial::PARTIAL
+            );
+        }
+        match &first {
+            None => first = Some(s.clone()),
+            Some(f) => {
+                ensure!(
+                    f.sweep_hash == s.sweep_hash && f.description == s.description,
+                    "{}: a shard of another sweep (sweep {}, \"{}\") than {} (sweep {}, \"{}\")",
+                    dir.display(),
+                    s.sweep_hash.as_deref().unwrap_or("unrecorded"),
+                    s.description,
+                    dirs[0].display(),
+                    f.sweep_hash.as_deref().unwrap_or("unrecorded"),
+                    f.description
+                );
+            }
+        }
         match total {
             None => total = Some(s.total_runs),
             Some(t) => ensure!(
@@ -77,6 +111,7 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<Summary> {
     write_rows(&out.join("runs.csv"), &header, &rows)?;
     let summary = Summary {
         description,
+        sweep_hash: first.and_then(|f| f.sweep_hash),
         total_runs: total,
         shard: None,
         runs: rows.len(),

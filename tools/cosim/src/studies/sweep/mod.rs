@@ -60,10 +60,18 @@
 //! `K/N` holds the runs with `(i + floor(i / N)) mod N = K`: every part gets the same number of
 //! runs (to one), and since the assignment shifts by one every `N` ids, a part does not hold
 //! one controller only when the number of controllers divides `N`.
+//!
+//! A sweep that is killed loses nothing: each run's row is written as the run ends, whole, to
+//! `runs.partial.csv` ([`partial`]), and the same command with `--resume` runs only the runs
+//! that are missing; `runs.csv` and `summary.json` are written at the end, each through a
+//! temporary name renamed into place when whole, so a folder never holds a `runs.csv` that
+//! looks complete and is not. A crash inside a third-party FMU (a segfault in `doStep`) takes
+//! the process down with it: `--resume` is then the way back.
 
 mod execute;
 mod file;
 mod merge;
+pub mod partial;
 mod results;
 mod shard;
 

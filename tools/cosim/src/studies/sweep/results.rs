@@ -1,6 +1,7 @@
 //! A sweep's results: the rows of `runs.csv` and the summary per controller.
 
 use super::file::{RunValue, METRICS, PARAMETERS};
+use super::partial::{csv_line, write_whole};
 use super::shard::Shard;
 use crate::master::evaluate::Outcome;
 use anyhow::{Context, Result};
@@ -32,17 +33,22 @@ pub struct Summary {
     pub description: String,
     /// Runs of the whole sweep.
     pub total_runs: usize,
+    /// The hash of the sweep's definition ([`super::Sweep::hash`], 16 hex digits): shards of
+    /// one sweep have the same. Absent in summaries written before it was recorded.
+    #[serde(default)]
+    pub sweep_hash: Option<String>,
     /// The part run here (`None`: the whole sweep, or a merge).
     pub shard: Option<Shard>,
     /// Runs in this folder.
     pub runs: usize,
-    /// Control periods simulated, in total.
+    /// Control periods simulated, in total (the `periods` column's sum).
     pub periods: u64,
-    /// Wall time in s (a merge: the sum over its parts).
+    /// Wall time in s of the runs made by the last command (a merge: the sum over its parts;
+    /// a resumed sweep: the resuming command's runs only).
     pub wall_time_s: f64,
     /// Worker threads (a merge: the most of its parts).
     pub threads: usize,
-    /// Control periods per second of wall time.
+    /// Control periods per second of wall time, over the runs made by the last command.
     pub periods_per_second: f64,
     /// Aggregates per controller.
     pub controllers: BTreeMap<String, ControllerSummary>,
@@ -124,15 +130,13 @@ pub fn aggregate(
         .collect())
 }
 
+/// Writes `runs.csv` at `path` whole (through a temporary name, see [`write_whole`]).
 pub(super) fn write_rows(path: &Path, header: &[String], rows: &[Vec<String>]) -> Result<()> {
-    let mut w =
-        csv::Writer::from_path(path).with_context(|| format!("writing {}", path.display()))?;
-    w.write_record(header)?;
+    let mut text = csv_line(header)?;
     for r in rows {
-        w.write_record(r)?;
+        text.extend(csv_line(r)?);
     }
-    w.flush()?;
-    Ok(())
+    write_whole(path, &text)
 }
 
 /// Reads `runs.csv`: its header and rows.
@@ -142,13 +146,22 @@ pub fn read_rows(path: &Path) -> Result<(Vec<String>, Vec<Vec<String>>)> {
     let header = r.headers()?.iter().map(String::from).collect();
     let rows = r
         .records()
-        .map(|rec| Ok(rec?.iter().map(String::from).collect()))
-        .collect::<Result<Vec<Vec<String>>>>()
-        .with_context(|| format!("reading {}", path.display()))?;
+        .enumerate()
+        .map(|(n, rec)| {
+            let rec = rec.map_err(|_| {
+                anyhow::anyhow!(
+                    "{}: row {} is torn or has other columns than the header",
+                    path.display(),
+                    n + 1
+                )
+            })?;
+            Ok(rec.iter().map(String::from).collect())
+        })
+        .collect::<Result<Vec<Vec<String>>>>()?;
     Ok((header, rows))
 }
 
+/// Writes `summary.json` at `path` whole.
 pub(super) fn write_summary(path: &Path, s: &Summary) -> Result<()> {
-    std::fs::write(path, serde_json::to_string_pretty(s)? + "\n")
-        .with_context(|| format!("writing {}", path.display()))
+    write_whole(path, (serde_json::to_string_pretty(s)? + "\n").as_bytes())
 }
