@@ -18,6 +18,9 @@ cargo clippy --release -p fmi-export --features fault-injection --quiet -- -D wa
 cargo clippy --release -p prnn-abc --no-default-features --quiet -- -D warnings
 (cd firmware && cargo fmt --check)
 
+step "cargo deny: the licences, bans and sources of every dependency (deny.toml)"
+.venv/bin/cargo-deny --log-level error check --hide-inclusion-graph licenses bans sources
+
 step "cargo test"
 cargo test --release --workspace
 

@@ -14,6 +14,7 @@ fn options(shard: Option<Shard>, threads: usize, fmu: &Path) -> Options {
         shard,
         fmu: Some(fmu.to_path_buf()),
         progress: false,
+        resume: false,
     }
 }
 
