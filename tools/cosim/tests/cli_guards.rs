@@ -2,7 +2,8 @@
 //! killed at random moments and resumed (also as a requeued Slurm array task) gives the same
 //! `runs.csv` byte for byte as an uninterrupted one; the merge refuses shards of other sweeps,
 //! unfinished shards, torn rows and an output that is one of its inputs; a shard count without
-//! an index is an error; a closed stdout ends the program quietly.
+//! an index is an error; a closed stdout ends the program quietly; SIGINT and SIGTERM end it
+//! with "interrupted" and status 130, the finished runs kept for --resume.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
@@ -262,4 +263,38 @@ fn a_closed_stdout_ends_the_program_quietly() {
     assert_ne!(o.status.code(), Some(101), "{stderr}");
     // The sweep itself is whole.
     assert!(d.path().join("out/runs.csv").exists());
+}
+
+#[test]
+#[cfg(unix)]
+fn an_interrupted_sweep_says_so_keeps_its_finished_runs_and_resumes_to_the_same_rows() {
+    let d = tempfile::tempdir().unwrap();
+    let file = sweep_file(d.path(), "sigint", &grid(20));
+    let whole = d.path().join("whole");
+    ok(sweep(&file, &whole, &[]));
+    for signal in ["INT", "TERM"] {
+        let out = d.path().join(format!("out-{signal}"));
+        let child = sweep(&file, &out, &[])
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(Duration::from_millis(700));
+        let sent = Command::new("kill")
+            .args([format!("-{signal}"), child.id().to_string()])
+            .status()
+            .unwrap();
+        assert!(sent.success());
+        let o = child.wait_with_output().unwrap();
+        let stderr = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(130), "SIG{signal}: {stderr}");
+        assert!(stderr.contains("interrupted"), "SIG{signal}: {stderr}");
+        assert!(!out.join("runs.csv").exists(), "a runs.csv after SIG{signal}");
+        assert!(out.join("runs.partial.csv").exists());
+        ok(sweep(&file, &out, &["--resume"]));
+        assert_eq!(
+            std::fs::read(whole.join("runs.csv")).unwrap(),
+            std::fs::read(out.join("runs.csv")).unwrap()
+        );
+    }
 }

@@ -18,6 +18,7 @@ struct Cli {
 
 fn main() -> std::process::ExitCode {
     restore_sigpipe();
+    prnn_cosim::cleanup::on_interrupt();
     exit_status(execute(Cli::parse().command, &Find))
 }
 

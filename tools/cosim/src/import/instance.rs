@@ -35,6 +35,8 @@ pub struct Fmu {
     pub(crate) api: Api,
     pub(crate) _library: Library,
     pub(crate) dir: tempfile::TempDir,
+    /// `dir` on the list of folders an interrupt removes.
+    pub(crate) _registered: crate::cleanup::Registered,
 }
 
 impl Fmu {

@@ -50,6 +50,7 @@ impl Fmu {
     /// binary by [`binary::check`]; each refusal is one line naming the FMU.
     pub fn load_with(path: &Path, limits: &ImportLimits) -> Result<Self> {
         let dir = tempfile::Builder::new().prefix("fmu-").tempdir()?;
+        let registered = crate::cleanup::register(dir.path());
         archive::unpack(path, dir.path(), limits)?;
         let xml = xml_check::read_checked(path, dir.path(), "modelDescription.xml", limits)?;
         let root: Root = quick_xml::de::from_str(&xml).map_err(|e| {
@@ -112,6 +113,7 @@ impl Fmu {
             api,
             _library: library,
             dir,
+            _registered: registered,
         })
     }
 }

@@ -1,23 +1,136 @@
 //! Run output: CSV files in the style of fmpy's (quoted header names, one row per communication
-//! point) and PNG figures with plotters.
+//! point) and PNG figures with plotters, each written whole ([`write_whole`]), and output folders
+//! built beside their place and moved into it when whole ([`Staged`]).
+//!
+//! A full disk or an unwritable folder ends a command with an error naming the file, and never
+//! leaves a file that looks complete and is not, nor a folder that mixes new and stale files.
 
 use crate::master::run::RunResult;
-use anyhow::{Context, Result};
+use anyhow::{bail, Context, Result};
 use plotters::prelude::*;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
-/// Writes `columns` and `rows` as CSV: a header of quoted names, then plain numbers.
+/// The temporary name beside `path` that its contents are written to first: `.NAME.partial`
+/// with `NAME`'s extension kept last (plotters picks the image format by it).
+fn partial_name(path: &Path) -> PathBuf {
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    match name.rsplit_once('.') {
+        Some((stem, ext)) => path.with_file_name(format!(".{stem}.partial.{ext}")),
+        None => path.with_file_name(format!(".{name}.partial")),
+    }
+}
+
+/// Writes `bytes` to `path` whole: to a temporary name beside it, flushed to the disk, then
+/// renamed into place. A full disk or a kill leaves the old file or none, never a torn one; the
+/// error names `path`.
+pub fn write_whole(path: &Path, bytes: &[u8]) -> Result<()> {
+    write_whole_with(path, |tmp| {
+        use std::io::Write;
+        let mut f = std::fs::File::create(tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+        Ok(())
+    })
+}
+
+/// Lets `write` write the file at a temporary path beside `path`, then renames it into place;
+/// if `write` fails, the temporary file is removed and the error names `path`.
+pub fn write_whole_with(path: &Path, write: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
+    let tmp = partial_name(path);
+    match write(&tmp).and_then(|_| std::fs::rename(&tmp, path).map_err(Into::into)) {
+        Ok(()) => Ok(()),
+        Err(e) => {
+            let _ = std::fs::remove_file(&tmp);
+            bail!("writing {}: {e:#}", path.display())
+        }
+    }
+}
+
+/// An output folder under construction: built in a temporary folder beside its destination and
+/// renamed into place by [`Staged::commit`] when whole, replacing what was there. Dropped
+/// without a commit (an error, a panic), the temporary folder is removed and the destination
+/// is as it was.
+pub struct Staged {
+    dest: PathBuf,
+    dir: tempfile::TempDir,
+    _registered: crate::cleanup::Registered,
+}
+
+impl Staged {
+    /// A new, empty folder that will become `dest`.
+    pub fn new(dest: &Path) -> Result<Self> {
+        let parent = match dest.parent() {
+            Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+            _ => PathBuf::from("."),
+        };
+        std::fs::create_dir_all(&parent)
+            .with_context(|| format!("creating the output folder {}", parent.display()))?;
+        let name = dest
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "out".into());
+        let dir = tempfile::Builder::new()
+            .prefix(&format!(".{name}.partial-"))
+            .tempdir_in(&parent)
+            .with_context(|| format!("creating a folder beside {}", dest.display()))?;
+        Ok(Self {
+            dest: dest.to_path_buf(),
+            _registered: crate::cleanup::register(dir.path()),
+            dir,
+        })
+    }
+
+    /// Where to write: the folder under construction.
+    pub fn path(&self) -> &Path {
+        self.dir.path()
+    }
+
+    /// Moves the folder into place: the old destination, if any, is renamed aside first and
+    /// removed after.
+    pub fn commit(self) -> Result<()> {
+        let Self {
+            dest,
+            dir,
+            _registered,
+        } = self;
+        let mut old = dir.path().as_os_str().to_owned();
+        old.push(".old");
+        let old = PathBuf::from(old);
+        let had = dest.exists();
+        if had {
+            std::fs::rename(&dest, &old)
+                .with_context(|| format!("moving the earlier {} aside", dest.display()))?;
+        }
+        let built = dir.keep();
+        if let Err(e) = std::fs::rename(&built, &dest) {
+            if had {
+                let _ = std::fs::rename(&old, &dest);
+            }
+            let _ = std::fs::remove_dir_all(&built);
+            bail!("moving the new {} into place: {e}", dest.display());
+        }
+        if had {
+            std::fs::remove_dir_all(&old)
+                .with_context(|| format!("removing the earlier {}", old.display()))?;
+        }
+        Ok(())
+    }
+}
+
+/// Writes `columns` and `rows` as CSV, whole: a header of quoted names, then plain numbers.
 pub fn write_csv(path: &Path, columns: &[String], rows: &[Vec<f64>]) -> Result<()> {
     let mut w = csv::WriterBuilder::new()
         .quote_style(csv::QuoteStyle::NonNumeric)
-        .from_path(path)
-        .with_context(|| format!("creating {}", path.display()))?;
+        .from_writer(Vec::new());
     w.write_record(columns)?;
     for row in rows {
         w.write_record(row.iter().map(|v| format!("{v:?}")))?;
     }
-    w.flush()?;
-    Ok(())
+    let bytes = w.into_inner().context("formatting the CSV")?;
+    write_whole(path, &bytes)
 }
 
 /// Reads a CSV with a header row of names and numeric rows.
@@ -119,6 +232,10 @@ fn panel(
 /// Draws the figure of one scenario: angle with reference, force with its bounds, phi, and the
 /// estimates relative to the true values; the runs of several plants are overlaid.
 pub fn plot(path: &Path, title: &str, runs: &[&RunResult]) -> Result<()> {
+    write_whole_with(path, |tmp| draw(tmp, title, runs))
+}
+
+fn draw(path: &Path, title: &str, runs: &[&RunResult]) -> Result<()> {
     let root = BitMapBackend::new(path, (1100, 1300)).into_drawing_area();
     root.fill(&WHITE)?;
     let (header, body) = root.split_vertically(50);

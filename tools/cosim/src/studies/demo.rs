@@ -55,8 +55,10 @@ pub fn run_all(
     out_dir: &Path,
     same_as: Option<&Path>,
 ) -> Result<Vec<ScenarioSummary>> {
-    std::fs::create_dir_all(out_dir)
-        .with_context(|| format!("creating the output folder {}", out_dir.display()))?;
+    // Built beside out_dir and moved into place when whole (see crate::master::output::Staged).
+    let staged = crate::master::output::Staged::new(out_dir)?;
+    let dest = out_dir;
+    let out_dir = staged.path();
     let fmu = Fmu::load(fmu_path)?;
     let other = same_as.map(Fmu::load).transpose()?;
     let files = scenario_files(scenario_dir)?;
@@ -127,7 +129,10 @@ pub fn run_all(
     }
     bar.finish_and_clear();
     let json = serde_json::to_string_pretty(&summaries)?;
-    std::fs::write(out_dir.join("summary.json"), json)?;
+    crate::master::output::write_whole(&out_dir.join("summary.json"), json.as_bytes())?;
+    staged
+        .commit()
+        .with_context(|| format!("writing the demo's folder {}", dest.display()))?;
     Ok(summaries)
 }
 

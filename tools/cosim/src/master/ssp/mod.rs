@@ -166,6 +166,7 @@ pub struct SspRun {
 /// at every communication point (inputs as set at that point, outputs as read).
 pub fn run(path: &Path, options: &Options) -> Result<SspRun> {
     let dir = tempfile::Builder::new().prefix("ssp-").tempdir()?;
+    let _registered = crate::cleanup::register(dir.path());
     crate::import::archive::unpack(path, dir.path(), &options.limits)?;
     let xml = crate::import::xml_check::read_checked(
         path,

@@ -5,7 +5,7 @@
 use crate::master::evaluate::Outcome;
 use crate::studies::roa::RoaMap;
 pub use crate::studies::samples::{ControllerStats, Paired, SampleReport, SampleTuning};
-use anyhow::{Context, Result};
+use anyhow::Result;
 use serde::Serialize;
 use std::path::Path;
 
@@ -115,8 +115,10 @@ pub struct Cost {
 
 /// `value` as pretty-printed JSON with a final newline, in `path`.
 pub(super) fn write_json<T: Serialize + ?Sized>(path: &Path, value: &T) -> Result<()> {
-    std::fs::write(path, serde_json::to_string_pretty(value)? + "\n")
-        .with_context(|| format!("writing {}", path.display()))
+    crate::master::output::write_whole(
+        path,
+        (serde_json::to_string_pretty(value)? + "\n").as_bytes(),
+    )
 }
 
 /// The margins of every loop at one tuning (`margins.json`).

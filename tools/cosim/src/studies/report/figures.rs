@@ -144,7 +144,17 @@ fn range_of(points: impl Iterator<Item = f64>) -> (f64, f64) {
     }
 }
 
+/// Writes the figure at `path` whole: drawn to a temporary file beside it, renamed into place.
 pub(super) fn plot_traces(
+    path: &Path,
+    title: &str,
+    traces: &[(ControllerKind, Vec<[f64; 4]>)],
+    bounds: (f64, f64),
+) -> Result<()> {
+    crate::master::output::write_whole_with(path, |tmp| draw_traces(tmp, title, traces, bounds))
+}
+
+fn draw_traces(
     path: &Path,
     title: &str,
     traces: &[(ControllerKind, Vec<[f64; 4]>)],
@@ -264,7 +274,12 @@ pub(super) fn plot_traces(
     Ok(())
 }
 
+/// Writes the figure at `path` whole: drawn to a temporary file beside it, renamed into place.
 pub(super) fn plot_roa(path: &Path, m: &RoaMap, set: &RecoverableSet) -> Result<()> {
+    crate::master::output::write_whole_with(path, |tmp| draw_roa(tmp, m, set))
+}
+
+fn draw_roa(path: &Path, m: &RoaMap, set: &RecoverableSet) -> Result<()> {
     let root = BitMapBackend::new(path, (700, 600)).into_drawing_area();
     root.fill(&WHITE)?;
     let (dx, dy) = ((m.x1[1] - m.x1[0]) / 2.0, (m.x2[1] - m.x2[0]) / 2.0);
@@ -340,7 +355,12 @@ pub(super) fn plot_roa(path: &Path, m: &RoaMap, set: &RecoverableSet) -> Result<
     Ok(())
 }
 
+/// Writes the figure at `path` whole: drawn to a temporary file beside it, renamed into place.
 pub(super) fn plot_lag(path: &Path, by_rate: &[LagPoint], by_step: &[LagPoint]) -> Result<()> {
+    crate::master::output::write_whole_with(path, |tmp| draw_lag(tmp, by_rate, by_step))
+}
+
+fn draw_lag(path: &Path, by_rate: &[LagPoint], by_step: &[LagPoint]) -> Result<()> {
     let root = BitMapBackend::new(path, (1100, 500)).into_drawing_area();
     root.fill(&WHITE)?;
     let panels = root.split_evenly((1, 2));
@@ -420,7 +440,12 @@ pub(super) fn plot_lag(path: &Path, by_rate: &[LagPoint], by_step: &[LagPoint]) 
     Ok(())
 }
 
+/// Writes the figure at `path` whole: drawn to a temporary file beside it, renamed into place.
 pub(super) fn plot_pareto(path: &Path, tuning: &Tuning) -> Result<()> {
+    crate::master::output::write_whole_with(path, |tmp| draw_pareto(tmp, tuning))
+}
+
+fn draw_pareto(path: &Path, tuning: &Tuning) -> Result<()> {
     let root = BitMapBackend::new(path, (900, 650)).into_drawing_area();
     root.fill(&WHITE)?;
     let ok: Vec<&TuningPoint> = tuning
@@ -505,7 +530,12 @@ pub(super) fn plot_pareto(path: &Path, tuning: &Tuning) -> Result<()> {
 
 /// The effort front: each controller's mean RMS error after 5 s over every run (falls at the
 /// penalty) against its mean integral of u^2, one point per gain of [`FRONT_GAINS`].
+/// Writes the figure at `path` whole: drawn to a temporary file beside it, renamed into place.
 pub(super) fn plot_front(path: &Path, front: &[ControllerStats]) -> Result<()> {
+    crate::master::output::write_whole_with(path, |tmp| draw_front(tmp, front))
+}
+
+fn draw_front(path: &Path, front: &[ControllerStats]) -> Result<()> {
     let root = BitMapBackend::new(path, (900, 650)).into_drawing_area();
     root.fill(&WHITE)?;
     let ok: Vec<&ControllerStats> = front

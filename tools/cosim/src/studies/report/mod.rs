@@ -20,6 +20,7 @@
 //! `REPORT.md` and [`citations`] records the datum behind every number they cite.
 
 use crate::import::Fmu;
+use crate::master::output::write_whole;
 use crate::studies::roa::RecoverableSet;
 use anyhow::{Context, Result};
 use citations::Cites;
@@ -65,9 +66,10 @@ fn stage(k: usize, what: &str, started: Instant) {
 /// Runs every part of the report and writes it; returns the path of REPORT.md.
 pub fn run(options: &Options) -> Result<PathBuf> {
     let started = Instant::now();
-    let out = &options.out;
-    std::fs::create_dir_all(out)
-        .with_context(|| format!("creating the output folder {}", out.display()))?;
+    // Built beside options.out and moved into place when whole: an interrupted or failed report
+    // leaves the earlier one as it was, never a folder of new and stale files.
+    let staged = crate::master::output::Staged::new(&options.out)?;
+    let out = staged.path();
     let fmu = Fmu::load(&options.fmu)?;
     let mut timings = Vec::new();
     let quick = options.quick;
@@ -106,18 +108,22 @@ pub fn run(options: &Options) -> Result<PathBuf> {
         let set = RecoverableSet::new(&prnn_abc::ModelParams::default(), 10.0, m.disturbance);
         figures::plot_roa(&out.join(figures::roa_file(m)), m, &set)?;
     }
-    std::fs::write(out.join("roa.json"), serde_json::to_string(&maps)? + "\n")?;
+    write_whole(
+        &out.join("roa.json"),
+        (serde_json::to_string(&maps)? + "\n").as_bytes(),
+    )?;
     timings.push(("regions of attraction", t0.elapsed().as_secs_f64()));
 
     // 4. The network's lag: rate and step size, from 0.5 rad at 10 N (the bound is active).
     stage(4, "the network's lag by rate and step size", started);
     let t0 = Instant::now();
     let (lag_rate, lag_step) = collect::lag(&fmu)?;
-    std::fs::write(
-        out.join("lag.json"),
-        serde_json::to_string_pretty(&serde_json::json!({
+    write_whole(
+        out.join("lag.json").as_path(),
+        (serde_json::to_string_pretty(&serde_json::json!({
             "over_prnn_rate": lag_rate, "over_step_size": lag_step
-        }))? + "\n",
+        }))? + "\n")
+            .as_bytes(),
     )?;
     figures::plot_lag(&out.join("network-lag.png"), &lag_rate, &lag_step)?;
     timings.push(("network lag", t0.elapsed().as_secs_f64()));
@@ -166,11 +172,12 @@ pub fn run(options: &Options) -> Result<PathBuf> {
     );
     let t0 = Instant::now();
     let (front_draws, front) = collect::front(&fmu, &base, quick)?;
-    std::fs::write(
-        out.join("front.json"),
-        serde_json::to_string_pretty(&serde_json::json!({
+    write_whole(
+        out.join("front.json").as_path(),
+        (serde_json::to_string_pretty(&serde_json::json!({
             "draws": front_draws, "points": front
-        }))? + "\n",
+        }))? + "\n")
+            .as_bytes(),
     )?;
     figures::plot_front(&out.join("effort-front.png"), &front)?;
     timings.push(("effort front", t0.elapsed().as_secs_f64()));
@@ -222,9 +229,9 @@ pub fn run(options: &Options) -> Result<PathBuf> {
         &timings,
         started.elapsed().as_secs_f64(),
     );
-    let path = out.join("REPORT.md");
-    std::fs::write(&path, md)?;
-    std::fs::write(out.join("headline.md"), headline_md)?;
+    write_whole(&out.join("REPORT.md"), md.as_bytes())?;
+    write_whole(&out.join("headline.md"), headline_md.as_bytes())?;
     write_json(&out.join("citations.json"), &cites.0)?;
-    Ok(path)
+    staged.commit()?;
+    Ok(options.out.join("REPORT.md"))
 }

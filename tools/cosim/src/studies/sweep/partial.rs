@@ -140,21 +140,3 @@ impl Partial {
             .with_context(|| format!("removing {}", self.path.display()))
     }
 }
-
-/// Writes `text` to `path` through a temporary name beside it, renamed into place when whole:
-/// a full disk or a kill leaves the old file or none, never a torn one.
-pub fn write_whole(path: &Path, text: &[u8]) -> Result<()> {
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let tmp = path.with_file_name(format!(".{name}.tmp"));
-    let result = std::fs::File::create(&tmp)
-        .and_then(|mut f| f.write_all(text).and_then(|_| f.sync_all()))
-        .and_then(|_| std::fs::rename(&tmp, path));
-    if let Err(e) = result {
-        let _ = std::fs::remove_file(&tmp);
-        bail!("writing {}: {e}", path.display());
-    }
-    Ok(())
-}

@@ -1,9 +1,10 @@
 //! A sweep's results: the rows of `runs.csv` and the summary per controller.
 
 use super::file::{RunValue, METRICS, PARAMETERS};
-use super::partial::{csv_line, write_whole};
+use super::partial::csv_line;
 use super::shard::Shard;
 use crate::master::evaluate::Outcome;
+use crate::master::output::write_whole;
 use anyhow::{Context, Result};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -130,7 +131,7 @@ pub fn aggregate(
         .collect())
 }
 
-/// Writes `runs.csv` at `path` whole (through a temporary name, see [`write_whole`]).
+/// Writes `runs.csv` at `path` whole ([`write_whole`]).
 pub(super) fn write_rows(path: &Path, header: &[String], rows: &[Vec<String>]) -> Result<()> {
     let mut text = csv_line(header)?;
     for r in rows {
