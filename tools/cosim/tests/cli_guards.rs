@@ -289,7 +289,10 @@ fn an_interrupted_sweep_says_so_keeps_its_finished_runs_and_resumes_to_the_same_
         let stderr = String::from_utf8_lossy(&o.stderr);
         assert_eq!(o.status.code(), Some(130), "SIG{signal}: {stderr}");
         assert!(stderr.contains("interrupted"), "SIG{signal}: {stderr}");
-        assert!(!out.join("runs.csv").exists(), "a runs.csv after SIG{signal}");
+        assert!(
+            !out.join("runs.csv").exists(),
+            "a runs.csv after SIG{signal}"
+        );
         assert!(out.join("runs.partial.csv").exists());
         ok(sweep(&file, &out, &["--resume"]));
         assert_eq!(
