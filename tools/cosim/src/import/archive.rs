@@ -115,18 +115,18 @@ pub fn unpack(path: &Path, into: &Path, limits: &ImportLimits) -> Result<()> {
         let mut entry = zip.by_index(i).map_err(|e| unzip_error(path, e))?;
         let name = entry.name().to_string();
         let target = into.join(&name);
+        let io = |e: std::io::Error| anyhow::anyhow!("{shown}: unpacking the entry {name}: {e}");
         if entry.is_dir() {
-            std::fs::create_dir_all(&target)?;
+            std::fs::create_dir_all(&target).map_err(io)?;
             continue;
         }
         if let Some(parent) = target.parent() {
-            std::fs::create_dir_all(parent)?;
+            std::fs::create_dir_all(parent).map_err(io)?;
         }
         let stated = entry.size();
-        let mut out = std::fs::File::create(&target)?;
+        let mut out = std::fs::File::create(&target).map_err(io)?;
         // One byte more than stated: an entry that inflates past its stated size is caught.
-        let copied = copy_limited(&mut entry, &mut out, stated + 1)
-            .map_err(|e| anyhow::anyhow!("{shown}: unpacking the entry {name}: {e}"))?;
+        let copied = copy_limited(&mut entry, &mut out, stated + 1).map_err(io)?;
         if copied > stated {
             bail!("{shown}: the entry {name} states {stated} bytes but inflates to more than {stated}");
         }
