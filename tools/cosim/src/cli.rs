@@ -618,16 +618,29 @@ pub fn execute(command: UserCommand, source: &dyn FmuSource) -> Result<()> {
                 step_size,
                 no_initial_exchange,
                 limits: crate::import::ImportLimits::DEFAULT,
+                progress: true,
             };
-            let r = crate::master::ssp::run(&file, &options)?;
             create_out_dir(&out)?;
             let name = file
                 .file_stem()
                 .map(|s| s.to_string_lossy().into_owned())
                 .unwrap_or_else(|| "ssp".into());
             let csv = out.join(format!("{name}.csv"));
-            output::write_csv(&csv, &r.columns, &r.rows)?;
-            println!("wrote {} ({} rows)", csv.display(), r.rows.len());
+            // The rows go to the file as they are made: bounded memory however long the run.
+            let stream: std::cell::RefCell<Option<output::CsvStream>> = Default::default();
+            crate::master::ssp::run_with(
+                &file,
+                &options,
+                &mut |columns| {
+                    *stream.borrow_mut() = Some(output::CsvStream::create(&csv, columns)?);
+                    Ok(())
+                },
+                &mut |row| stream.borrow_mut().as_mut().expect("started").row(row),
+            )?;
+            let stream = stream.into_inner().expect("started");
+            let rows = stream.rows();
+            stream.finish()?;
+            println!("wrote {} ({rows} rows)", csv.display());
             Ok(())
         }
         UserCommand::Bench {

@@ -120,6 +120,72 @@ impl Staged {
     }
 }
 
+/// A CSV file written row by row as a run goes (bounded memory however long the run), in the
+/// style of [`write_csv`], to a temporary name beside `path`; [`CsvStream::finish`] renames it
+/// into place. Dropped without a finish (an error), the temporary file is removed.
+pub struct CsvStream {
+    path: PathBuf,
+    tmp: PathBuf,
+    writer: Option<csv::Writer<std::io::BufWriter<std::fs::File>>>,
+    rows: u64,
+}
+
+impl CsvStream {
+    /// Starts the file `path` with the header `columns`.
+    pub fn create(path: &Path, columns: &[String]) -> Result<Self> {
+        let tmp = partial_name(path);
+        let file =
+            std::fs::File::create(&tmp).with_context(|| format!("writing {}", path.display()))?;
+        let mut writer = csv::WriterBuilder::new()
+            .quote_style(csv::QuoteStyle::NonNumeric)
+            .from_writer(std::io::BufWriter::new(file));
+        writer
+            .write_record(columns)
+            .with_context(|| format!("writing {}", path.display()))?;
+        Ok(Self {
+            path: path.to_path_buf(),
+            tmp,
+            writer: Some(writer),
+            rows: 0,
+        })
+    }
+
+    /// Appends one row.
+    pub fn row(&mut self, row: &[f64]) -> Result<()> {
+        let w = self.writer.as_mut().expect("a stream not yet finished");
+        w.write_record(row.iter().map(|v| format!("{v:?}")))
+            .with_context(|| format!("writing {}", self.path.display()))?;
+        self.rows += 1;
+        Ok(())
+    }
+
+    /// The rows written so far.
+    pub fn rows(&self) -> u64 {
+        self.rows
+    }
+
+    /// Flushes the file to the disk and renames it into place.
+    pub fn finish(mut self) -> Result<()> {
+        let w = self.writer.take().expect("a stream not yet finished");
+        let file = w
+            .into_inner()
+            .map_err(|e| anyhow::anyhow!("writing {}: {}", self.path.display(), e.error()))?
+            .into_inner()
+            .map_err(|e| anyhow::anyhow!("writing {}: {}", self.path.display(), e.error()))?;
+        file.sync_all()
+            .and_then(|_| std::fs::rename(&self.tmp, &self.path))
+            .with_context(|| format!("writing {}", self.path.display()))
+    }
+}
+
+impl Drop for CsvStream {
+    fn drop(&mut self) {
+        if self.writer.is_some() {
+            let _ = std::fs::remove_file(&self.tmp);
+        }
+    }
+}
+
 /// Writes `columns` and `rows` as CSV, whole: a header of quoted names, then plain numbers.
 pub fn write_csv(path: &Path, columns: &[String], rows: &[Vec<f64>]) -> Result<()> {
     let mut w = csv::WriterBuilder::new()

@@ -147,6 +147,8 @@ pub struct Options {
     pub no_initial_exchange: bool,
     /// The limits the SSP archive, its system structure and each component's FMU are held to.
     pub limits: ImportLimits,
+    /// Show a progress bar (on stderr) over the communication points.
+    pub progress: bool,
 }
 
 /// The record of an SSP run.
@@ -165,6 +167,32 @@ pub struct SspRun {
 /// fixed-step Jacobi scheme of the module's documentation and records every connected variable
 /// at every communication point (inputs as set at that point, outputs as read).
 pub fn run(path: &Path, options: &Options) -> Result<SspRun> {
+    let mut columns = Vec::new();
+    let mut rows = Vec::new();
+    run_with(
+        path,
+        options,
+        &mut |c| {
+            columns = c.to_vec();
+            Ok(())
+        },
+        &mut |row| {
+            rows.push(row.to_vec());
+            Ok(())
+        },
+    )?;
+    Ok(SspRun { columns, rows })
+}
+
+/// [`run`], handing the columns to `start` before the first row and each row to `row` as it is
+/// made, so that a long run needs no memory for its rows (`prnn-cosim ssp` streams them to its
+/// CSV file).
+pub fn run_with(
+    path: &Path,
+    options: &Options,
+    start: &mut dyn FnMut(&[String]) -> Result<()>,
+    row: &mut dyn FnMut(&[f64]) -> Result<()>,
+) -> Result<()> {
     let dir = tempfile::Builder::new().prefix("ssp-").tempdir()?;
     let _registered = crate::cleanup::register(dir.path());
     crate::import::archive::unpack(path, dir.path(), &options.limits)?;
@@ -304,7 +332,27 @@ pub fn run(path: &Path, options: &Options) -> Result<SspRun> {
             })
             .collect()
     };
-    let mut rows = Vec::with_capacity(steps as usize + 1);
+    // Whether each column after time is its connection's output (else its input).
+    let is_output: Vec<bool> = columns[1..]
+        .iter()
+        .zip(&sources)
+        .map(|(col, &conn)| {
+            let c = &ssd.connections[conn];
+            *col == format!("{}.{}", ssd.components[c.from].name, c.output)
+        })
+        .collect();
+    let mut values = Vec::with_capacity(columns.len());
+    start(&columns)?;
+    let bar = (options.progress && steps >= 100_000).then(|| {
+        let b = indicatif::ProgressBar::new(steps);
+        b.set_style(
+            indicatif::ProgressStyle::with_template(
+                "{bar:40} {pos}/{len} steps, {elapsed} elapsed, eta {eta}",
+            )
+            .expect("a valid template"),
+        );
+        b
+    });
     for k in 0..=steps {
         let t = t0 + k as f64 * h;
         let outputs = read(&mut instances).with_context(|| format!("at t = {t} s"))?;
@@ -313,17 +361,21 @@ pub fn run(path: &Path, options: &Options) -> Result<SspRun> {
             write(&mut instances, &outputs).with_context(|| format!("at t = {t} s"))?;
         }
         let inputs = inputs_of(&mut instances).with_context(|| format!("at t = {t} s"))?;
-        let mut row = vec![t];
-        for (col, &conn) in columns[1..].iter().zip(&sources) {
-            let c = &ssd.connections[conn];
-            let is_output = *col == format!("{}.{}", ssd.components[c.from].name, c.output);
-            row.push(if is_output {
+        values.clear();
+        values.push(t);
+        values.extend(is_output.iter().zip(&sources).map(|(&out, &conn)| {
+            if out {
                 outputs[conn]
             } else {
                 inputs[conn]
-            });
+            }
+        }));
+        row(&values)?;
+        if let Some(b) = &bar {
+            if k % 1000 == 0 {
+                b.set_position(k);
+            }
         }
-        rows.push(row);
         if k == steps {
             break;
         }
@@ -332,7 +384,10 @@ pub fn run(path: &Path, options: &Options) -> Result<SspRun> {
                 .with_context(|| format!("component {} at t = {t} s", c.name))?;
         }
     }
-    Ok(SspRun { columns, rows })
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
+    Ok(())
 }
 
 #[cfg(test)]
