@@ -90,15 +90,26 @@ fn killed_and_resumed(make: impl Fn() -> Command, delays: &[u64]) -> usize {
     hits
 }
 
-/// Pseudo-random kill moments in ms (a fixed-seed LCG: the test is the same on every run).
-fn moments(seed: u64, n: usize, from: u64, to: u64) -> Vec<u64> {
+/// Runs `c` to success; its wall time in ms.
+fn timed(c: Command) -> u64 {
+    let t = std::time::Instant::now();
+    ok(c);
+    t.elapsed().as_millis() as u64
+}
+
+/// `n` pseudo-random kill moments in ms (a fixed-seed LCG: the same on every run), each between
+/// 5 % and 9 % of `whole` ms, the time of an uninterrupted run: every kill finds the run under
+/// way (together they stop it before about 54 % of its work on any machine, in any profile,
+/// even if the tests beside it end and the machine is twice as fast for it),
+/// and each lets it finish some runs.
+fn moments(seed: u64, n: usize, whole: u64) -> Vec<u64> {
     let mut s = seed;
     (0..n)
         .map(|_| {
             s = s
                 .wrapping_mul(6_364_136_223_846_793_005)
                 .wrapping_add(1_442_695_040_888_963_407);
-            from + (s >> 33) % (to - from)
+            whole * (5 + (s >> 33) % 5) / 100
         })
         .collect()
 }
@@ -107,12 +118,12 @@ fn moments(seed: u64, n: usize, from: u64, to: u64) -> Vec<u64> {
 #[cfg(unix)]
 fn a_sweep_killed_at_random_moments_and_resumed_gives_the_same_rows_byte_for_byte() {
     let d = tempfile::tempdir().unwrap();
-    let file = sweep_file(d.path(), "kill", &grid(20));
+    let file = sweep_file(d.path(), "kill", &grid(40));
     let whole = d.path().join("whole");
-    ok(sweep(&file, &whole, &[]));
+    let ms = timed(sweep(&file, &whole, &[]));
     let resumed = d.path().join("resumed");
-    let hits = killed_and_resumed(|| sweep(&file, &resumed, &[]), &moments(7, 6, 150, 1500));
-    assert!(hits >= 3, "only {hits} kills found the sweep running");
+    let hits = killed_and_resumed(|| sweep(&file, &resumed, &[]), &moments(7, 6, ms));
+    assert!(hits >= 4, "only {hits} of 6 kills found the sweep running");
     assert_eq!(
         std::fs::read(whole.join("runs.csv")).unwrap(),
         std::fs::read(resumed.join("runs.csv")).unwrap(),
@@ -125,7 +136,7 @@ fn a_sweep_killed_at_random_moments_and_resumed_gives_the_same_rows_byte_for_byt
 #[cfg(unix)]
 fn a_requeued_slurm_array_task_finishes_its_shard_as_one_run_would() {
     let d = tempfile::tempdir().unwrap();
-    let file = sweep_file(d.path(), "slurm", &grid(20));
+    let file = sweep_file(d.path(), "slurm", &grid(40));
     let task = |out: &Path| {
         let mut c = sweep(&file, out, &[]);
         c.env("SLURM_ARRAY_TASK_ID", "1")
@@ -133,10 +144,10 @@ fn a_requeued_slurm_array_task_finishes_its_shard_as_one_run_would() {
         c
     };
     let whole = d.path().join("whole");
-    ok(task(&whole));
+    let ms = timed(task(&whole));
     let requeued = d.path().join("requeued");
-    let hits = killed_and_resumed(|| task(&requeued), &moments(11, 3, 150, 800));
-    assert!(hits >= 1, "no kill found the task running");
+    let hits = killed_and_resumed(|| task(&requeued), &moments(11, 3, ms));
+    assert!(hits >= 2, "only {hits} of 3 kills found the task running");
     assert_eq!(
         std::fs::read(whole.join("runs.csv")).unwrap(),
         std::fs::read(requeued.join("runs.csv")).unwrap()
@@ -269,9 +280,9 @@ fn a_closed_stdout_ends_the_program_quietly() {
 #[cfg(unix)]
 fn an_interrupted_sweep_says_so_keeps_its_finished_runs_and_resumes_to_the_same_rows() {
     let d = tempfile::tempdir().unwrap();
-    let file = sweep_file(d.path(), "sigint", &grid(20));
+    let file = sweep_file(d.path(), "sigint", &grid(40));
     let whole = d.path().join("whole");
-    ok(sweep(&file, &whole, &[]));
+    let ms = timed(sweep(&file, &whole, &[]));
     for signal in ["INT", "TERM"] {
         let out = d.path().join(format!("out-{signal}"));
         let child = sweep(&file, &out, &[])
@@ -279,7 +290,8 @@ fn an_interrupted_sweep_says_so_keeps_its_finished_runs_and_resumes_to_the_same_
             .stderr(Stdio::piped())
             .spawn()
             .unwrap();
-        std::thread::sleep(Duration::from_millis(700));
+        // A third of the way: under way on any machine, in any profile.
+        std::thread::sleep(Duration::from_millis(ms / 3));
         let sent = Command::new("kill")
             .args([format!("-{signal}"), child.id().to_string()])
             .status()
