@@ -30,11 +30,12 @@ def test_an_interrupt_says_so_and_leaves_nothing_behind(tmp_path, command, sig):
     env = dict(os.environ, TMPDIR=str(tmp))
     p = subprocess.Popen([str(MASTER), *command, "--out", str(out)], cwd=ROOT, env=env,
                          stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    # Wait until it is under way: its FMU unpacked, its output folder started.
+    # Wait until it is under way: its output folder started, its FMU unpacked (the demo then
+    # runs for about a second more, the report for minutes).
     deadline = time.monotonic() + 60
     while not any(tmp.iterdir()) and time.monotonic() < deadline:
-        time.sleep(0.05)
-    time.sleep(1.0)
+        time.sleep(0.01)
+    time.sleep(0.1)
     assert p.poll() is None, "the command ended before it was interrupted"
     p.send_signal(sig)
     _, stderr = p.communicate(timeout=60)

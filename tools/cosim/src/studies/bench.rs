@@ -267,6 +267,7 @@ pub fn run(fmu: &Path, sweep: Option<&Path>, python: Option<&Path>) -> Result<()
     if let Some(file) = sweep {
         let sw = crate::studies::sweep::Sweep::load(file)?;
         let out = tempfile::tempdir()?;
+        let _registered = crate::cleanup::register(out.path());
         let options = crate::studies::sweep::Options {
             threads: None,
             shard: None,
@@ -327,6 +328,7 @@ pub fn fmpy_period_us(python: &Path, fmu: &Path, periods: u64) -> Result<f64> {
     use anyhow::Context;
     // The script travels inside the binary, so that an installed prnn-cosim needs no checkout.
     let dir = tempfile::tempdir()?;
+    let _registered = crate::cleanup::register(dir.path());
     let script = dir.path().join("bench_fmpy.py");
     std::fs::write(&script, BENCH_FMPY)?;
     let out = std::process::Command::new(python)
@@ -422,6 +424,7 @@ pub fn anchors(
         );
     }
     let work = tempfile::Builder::new().prefix("anchors-").tempdir()?;
+    let _registered = crate::cleanup::register(work.path());
     let cc = std::env::var_os("CC").unwrap_or_else(|| "cc".into());
     let compile = |src: &str, exe: &str, libs: &[&str]| -> Result<std::path::PathBuf> {
         let out = work.path().join(exe);
