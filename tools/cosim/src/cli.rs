@@ -620,18 +620,19 @@ pub fn execute(command: UserCommand, source: &dyn FmuSource) -> Result<()> {
                 limits: crate::import::ImportLimits::DEFAULT,
                 progress: true,
             };
-            create_out_dir(&out)?;
             let name = file
                 .file_stem()
                 .map(|s| s.to_string_lossy().into_owned())
                 .unwrap_or_else(|| "ssp".into());
             let csv = out.join(format!("{name}.csv"));
             // The rows go to the file as they are made: bounded memory however long the run.
+            // Nothing is written before the system has passed its checks and is instantiated.
             let stream: std::cell::RefCell<Option<output::CsvStream>> = Default::default();
             crate::master::ssp::run_with(
                 &file,
                 &options,
                 &mut |columns| {
+                    create_out_dir(&out)?;
                     *stream.borrow_mut() = Some(output::CsvStream::create(&csv, columns)?);
                     Ok(())
                 },
