@@ -580,6 +580,25 @@ fn an_ssp_that_refers_to_a_missing_resource_is_refused() {
 }
 
 #[test]
+fn an_ssp_whose_source_lies_outside_the_archive_is_refused() {
+    let d = dir();
+    let ssd =
+        ssp::system_structure("CartPole").replacen("resources/CartPole.fmu", "../CartPole.fmu", 1);
+    // A file of that name beside the archive: it must not be reached.
+    std::fs::write(d.path().join("CartPole.fmu"), b"x").unwrap();
+    let p = archive(
+        d.path(),
+        "outside.ssp",
+        &[("SystemStructure.ssd", ssd.as_bytes())],
+    );
+    says(
+        &ssp_refusal(&p),
+        &p,
+        "component plant: its source ../CartPole.fmu climbs out with ..",
+    );
+}
+
+#[test]
 fn an_ssp_that_connects_a_component_to_itself_is_refused() {
     let d = dir();
     let ssd = ssp::system_structure("CartPole");

@@ -144,20 +144,16 @@ fn copy_limited(from: &mut impl Read, to: &mut impl Write, limit: u64) -> std::i
 
 /// Why an entry name is refused, if it is: a name that is absolute, climbs with `..` or is not
 /// a plain relative path (the zip format uses `/`; a `\` or a drive letter is a Windows path).
-fn check_name(name: &str) -> std::result::Result<(), &'static str> {
+pub(crate) fn check_name(name: &str) -> std::result::Result<(), &'static str> {
     if name.is_empty() {
         return Err("has an empty name");
     }
     let drive = name.as_bytes().get(1) == Some(&b':');
     if name.starts_with('/') || name.starts_with('\\') || drive {
-        return Err(
-            "has an absolute path (refused: it would be written outside the archive's folder)",
-        );
+        return Err("has an absolute path (refused: it would lie outside the archive's folder)");
     }
     if name.split(['/', '\\']).any(|part| part == "..") {
-        return Err(
-            "climbs out with .. (refused: it would be written outside the archive's folder)",
-        );
+        return Err("climbs out with .. (refused: it would lie outside the archive's folder)");
     }
     Ok(())
 }
@@ -168,12 +164,9 @@ fn check_name(name: &str) -> std::result::Result<(), &'static str> {
 fn duplicate_name(bytes: &[u8]) -> Option<String> {
     const END: [u8; 4] = [0x50, 0x4b, 0x05, 0x06];
     const ENTRY: [u8; 4] = [0x50, 0x4b, 0x01, 0x02];
-    let u16_at = |at: usize| -> Option<usize> {
-        Some(u16::from_le_bytes(bytes.get(at..at + 2)?.try_into().ok()?) as usize)
-    };
-    let u32_at = |at: usize| -> Option<usize> {
-        Some(u32::from_le_bytes(bytes.get(at..at + 4)?.try_into().ok()?) as usize)
-    };
+    let r = Le(bytes);
+    let u16_at = |at: usize| r.u16(at).map(|v| v as usize);
+    let u32_at = |at: usize| r.u32(at).map(|v| v as usize);
     // The end record is the last 22 bytes, followed by a comment of at most 65,535 bytes.
     let from = bytes.len().saturating_sub(22 + 65_535);
     let end = (from..bytes.len().saturating_sub(21))
@@ -195,6 +188,22 @@ fn duplicate_name(bytes: &[u8]) -> Option<String> {
         at += 46 + name_len + extra + comment;
     }
     None
+}
+
+/// Little-endian reads of a file's bytes (zip records, ELF/PE/Mach-O headers) that are `None`
+/// past the end.
+pub(crate) struct Le<'a>(pub(crate) &'a [u8]);
+
+impl Le<'_> {
+    pub(crate) fn u16(&self, at: usize) -> Option<u64> {
+        Some(u16::from_le_bytes(self.0.get(at..at + 2)?.try_into().ok()?) as u64)
+    }
+    pub(crate) fn u32(&self, at: usize) -> Option<u64> {
+        Some(u32::from_le_bytes(self.0.get(at..at + 4)?.try_into().ok()?) as u64)
+    }
+    pub(crate) fn u64(&self, at: usize) -> Option<u64> {
+        u64::from_le_bytes(self.0.get(at..at + 8)?.try_into().ok()?).into()
+    }
 }
 
 /// The one-line error for an archive `path` (an FMU or SSP file) that cannot be unpacked: "not a

@@ -4,6 +4,7 @@
 //! library would otherwise be mapped and crash the process on first touch (a bus error), and a
 //! library for another platform would fail with the loader's words about a temporary path.
 
+use super::archive::Le;
 use anyhow::{bail, Result};
 use std::path::Path;
 
@@ -158,19 +159,4 @@ fn inspect(bytes: &[u8]) -> std::result::Result<Kind, String> {
         });
     }
     Err("is not a shared library (no ELF, PE or Mach-O header)".into())
-}
-
-/// Little-endian reads that are `None` past the end.
-struct Le<'a>(&'a [u8]);
-
-impl Le<'_> {
-    fn u16(&self, at: usize) -> Option<u64> {
-        Some(u16::from_le_bytes(self.0.get(at..at + 2)?.try_into().ok()?) as u64)
-    }
-    fn u32(&self, at: usize) -> Option<u64> {
-        Some(u32::from_le_bytes(self.0.get(at..at + 4)?.try_into().ok()?) as u64)
-    }
-    fn u64(&self, at: usize) -> Option<u64> {
-        u64::from_le_bytes(self.0.get(at..at + 8)?.try_into().ok()?).into()
-    }
 }

@@ -41,16 +41,16 @@ pub fn check_text(bytes: Vec<u8>, limits: &ImportLimits) -> Result<String> {
     if bytes.starts_with(&[0xff, 0xfe]) || bytes.starts_with(&[0xfe, 0xff]) {
         bail!("is UTF-16 (refused: FMI and SSP files are UTF-8)");
     }
-    let bytes = match bytes.strip_prefix(&[0xef, 0xbb, 0xbf]) {
-        Some(rest) => rest.to_vec(),
-        None => bytes,
-    };
-    let text = String::from_utf8(bytes).map_err(|e| {
+    let mut text = String::from_utf8(bytes).map_err(|e| {
         anyhow!(
             "is not UTF-8 (an invalid byte at offset {})",
             e.utf8_error().valid_up_to()
         )
     })?;
+    // A UTF-8 byte order mark is dropped in place (no copy of the document).
+    if text.starts_with('\u{feff}') {
+        text.drain(..'\u{feff}'.len_utf8());
+    }
     scan(&text, limits)?;
     Ok(text)
 }

@@ -51,7 +51,7 @@ pub use read::*;
 pub use write::*;
 
 use crate::import::{BaseType, Fmu, ImportLimits};
-use anyhow::{anyhow, ensure, Context, Result};
+use anyhow::{anyhow, bail, ensure, Context, Result};
 use std::path::Path;
 
 /// Checks the connections of `ssd` against the components' FMUs `fmus` before anything runs:
@@ -206,13 +206,15 @@ pub fn run_with(
         .with_context(|| format!("{}: SystemStructure.ssd", path.display()))?;
     for c in &ssd.components {
         let source = dir.path().join(&c.source);
-        ensure!(
-            !c.source.split(['/', '\\']).any(|part| part == "..") && !c.source.starts_with('/'),
-            "{}: component {}: its source {} lies outside the archive",
-            path.display(),
-            c.name,
-            c.source
-        );
+        // The rule of the archive's own entry names ([`crate::import::archive::unpack`]).
+        if let Err(why) = crate::import::archive::check_name(&c.source) {
+            bail!(
+                "{}: component {}: its source {} {why}",
+                path.display(),
+                c.name,
+                c.source
+            );
+        }
         ensure!(
             source.is_file(),
             "{}: component {}: its source {} is not in the archive",
