@@ -121,3 +121,31 @@ def test_without_fmu_it_finds_the_packaged_one_or_says_what_to_pass(tmp_path):
                        capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     assert (tmp_path / "out" / "regulation-0.5-analytic.csv").is_file()
+
+
+def peak_kib(args):
+    """The peak resident memory in KiB of the command `args`, run in a process of its own."""
+    probe = ("import resource, subprocess, sys\n"
+             "r = subprocess.run(sys.argv[1:], capture_output=True)\n"
+             "assert r.returncode == 0, r.stderr\n"
+             "print(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)\n")
+    out = subprocess.run(["python3", "-c", probe, *args], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    return int(out.stdout)
+
+
+def test_a_long_run_streams_its_rows_in_bounded_memory(tmp_path):
+    """Rows go to the CSV as they are made: ten times the points cost no more memory. Kept in
+    memory, 180,000 more rows of 26 numbers would take about 45 MB."""
+    peaks = {}
+    for stop in (20, 200):
+        scenario = tmp_path / f"long-{stop}.toml"
+        scenario.write_text(SCENARIO.read_text().replace("stop_time = 5.0", f"stop_time = {stop}.0"))
+        assert f"stop_time = {stop}.0" in scenario.read_text()
+        out = tmp_path / f"out-{stop}"
+        peaks[stop] = peak_kib([str(MASTER), "run", str(scenario), "--fmu", str(FMU),
+                                "--out", str(out)])
+        with open(out / f"long-{stop}-analytic.csv") as f:
+            assert sum(1 for _ in f) == 1 + stop * 1000 + 1
+        assert (out / f"long-{stop}.png").is_file()
+    assert peaks[200] - peaks[20] < 8 * 1024, peaks

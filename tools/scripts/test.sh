@@ -38,16 +38,22 @@ target/release/examples/lifecycle 10000 --check-flat
 valgrind -q --leak-check=full --show-possibly-lost=no --errors-for-leak-kinds=definite,indirect \
     --error-exitcode=1 target/release/examples/lifecycle 2000
 
-step "fuzz smoke runs (libFuzzer + AddressSanitizer, ${FUZZ_SECONDS:-15} s per FMU: PrnnAbc, CartPole, CartPoleRapier)"
+step "fuzz smoke runs (libFuzzer + AddressSanitizer, ${FUZZ_SECONDS:-15} s each: the FMI functions of PrnnAbc, CartPole, CartPoleRapier; the master's import path)"
 # cargo-fuzz 0.13.2 comes with the pinned test packages (tests/requirements.txt, into .venv/bin),
 # so a fresh machine does not compile it; cargo finds it at the end of the PATH of the runs below.
 fuzz_path="$PATH:$PWD/.venv/bin"
 # cargo fuzz passes nightly-only flags (-Zsanitizer=address); RUSTC_BOOTSTRAP lets the stable
 # toolchain accept them.
 mkdir -p target
-for fuzz_target in fmi_calls plant_calls rapier_plant_calls; do
+for fuzz_target in fmi_calls plant_calls rapier_plant_calls import_archives; do
     log="target/fuzz-smoke-$fuzz_target.log"
-    if ! (cd fuzz && PATH="$fuzz_path" RUSTC_BOOTSTRAP=1 cargo fuzz run -O "$fuzz_target" -- \
+    # A target with seeds (fuzz/seeds/<target>) starts from them; new inputs go to its corpus.
+    corpus=()
+    if [ -d "fuzz/seeds/$fuzz_target" ]; then
+        mkdir -p "fuzz/corpus/$fuzz_target"
+        corpus=("corpus/$fuzz_target" "seeds/$fuzz_target")
+    fi
+    if ! (cd fuzz && PATH="$fuzz_path" RUSTC_BOOTSTRAP=1 cargo fuzz run -O "$fuzz_target" "${corpus[@]}" -- \
         -max_total_time="${FUZZ_SECONDS:-15}" -print_final_stats=1) > "$log" 2>&1; then
         tail -60 "$log"
         exit 1

@@ -426,47 +426,67 @@ pub fn execute(command: UserCommand, source: &dyn FmuSource) -> Result<()> {
                 ),
                 None => (run::fmu_controller(&fmu, &name, log), name.clone()),
             };
-            if let Some(path) = plant_fmu {
-                anyhow::ensure!(
-                    plant.is_none(),
-                    "--plant and --plant-fmu exclude each other"
-                );
-                let plant_fmu = import::Fmu::load(&path)?;
-                let r =
-                    run::run_controller_with_plant_fmu(controller, &plant_fmu, &sc, sc.plant.kind)?;
-                // The folder is made once the run has its results: a failed run leaves none.
-                create_out_dir(&out)?;
-                let csv = out.join(format!("{stem}-fmu-{}.csv", plant_fmu.model_name));
-                output::write_csv(&csv, &r.columns, &r.rows)?;
-                let label = format!("plant FMU {}", plant_fmu.model_name);
-                report_runs(&name, &[(label, &r)], json)?;
-                eprintln!("wrote {}", csv.display());
-                return fail_on_fall(&name, &[(plant_fmu.model_name.clone(), &r)], allow_fall);
+            // The rows go to their files as they are made (bounded memory however long the
+            // run), through temporary names renamed when every run has succeeded; the folder
+            // is made with the first row, and removed again if a run fails and it is empty.
+            let existed = out.exists();
+            let result = (|| {
+                if let Some(path) = plant_fmu {
+                    anyhow::ensure!(
+                        plant.is_none(),
+                        "--plant and --plant-fmu exclude each other"
+                    );
+                    let plant_fmu = import::Fmu::load(&path)?;
+                    let csv = out.join(format!("{stem}-fmu-{}.csv", plant_fmu.model_name));
+                    let (r, stream) = streamed(&out, &csv, &sc, |sink| {
+                        run::run_controller_with_plant_fmu_into(
+                            controller,
+                            &plant_fmu,
+                            &sc,
+                            sc.plant.kind,
+                            sink,
+                        )
+                    })?;
+                    stream.finish()?;
+                    let label = format!("plant FMU {}", plant_fmu.model_name);
+                    report_runs(&name, &[(label, &r)], json)?;
+                    eprintln!("wrote {}", csv.display());
+                    return fail_on_fall(&name, &[(plant_fmu.model_name.clone(), &r)], allow_fall);
+                }
+                let mut runs = Vec::new();
+                let mut streams = Vec::new();
+                let mut written = Vec::new();
+                for &kind in &plants {
+                    let csv = out.join(format!("{stem}-{}.csv", kind.name()));
+                    let (r, stream) = streamed(&out, &csv, &sc, |sink| {
+                        run::run_controller_into(controller, &sc, kind, sink)
+                    })?;
+                    runs.push(r);
+                    streams.push(stream);
+                    written.push(csv);
+                }
+                for stream in streams {
+                    stream.finish()?;
+                }
+                let refs: Vec<_> = runs.iter().collect();
+                let png = out.join(format!("{stem}.png"));
+                output::plot(&png, &stem, &refs)?;
+                written.push(png);
+                let labelled: Vec<(String, &run::RunResult)> = runs
+                    .iter()
+                    .map(|r| (r.plant.name().to_string(), r))
+                    .collect();
+                report_runs(&name, &labelled, json)?;
+                for f in &written {
+                    eprintln!("wrote {}", f.display());
+                }
+                fail_on_fall(&name, &labelled, allow_fall)
+            })();
+            if result.is_err() && !existed {
+                // Only an empty folder goes: a run that failed leaves nothing behind.
+                let _ = std::fs::remove_dir(&out);
             }
-            let runs = plants
-                .iter()
-                .map(|&kind| run::run_controller(controller, &sc, kind))
-                .collect::<Result<Vec<_>>>()?;
-            create_out_dir(&out)?;
-            let mut written = Vec::new();
-            for r in &runs {
-                let csv = out.join(format!("{stem}-{}.csv", r.plant.name()));
-                output::write_csv(&csv, &r.columns, &r.rows)?;
-                written.push(csv);
-            }
-            let refs: Vec<_> = runs.iter().collect();
-            let png = out.join(format!("{stem}.png"));
-            output::plot(&png, &stem, &refs)?;
-            written.push(png);
-            let labelled: Vec<(String, &run::RunResult)> = runs
-                .iter()
-                .map(|r| (r.plant.name().to_string(), r))
-                .collect();
-            report_runs(&name, &labelled, json)?;
-            for f in &written {
-                eprintln!("wrote {}", f.display());
-            }
-            fail_on_fall(&name, &labelled, allow_fall)
+            result
         }
         UserCommand::OpenLoop {
             fmu,
@@ -488,20 +508,29 @@ pub fn execute(command: UserCommand, source: &dyn FmuSource) -> Result<()> {
                 RecordingArg::Importer => open_loop::Recording::Importer,
                 RecordingArg::Sampled => open_loop::Recording::Sampled,
             };
-            let (columns, rows) = open_loop::run(
+            // The rows go to the file as they are made (through a temporary name, renamed
+            // when the run has succeeded): bounded memory however long the run.
+            let stream: std::cell::RefCell<Option<output::CsvStream>> = Default::default();
+            open_loop::run_with(
                 &fmu,
                 &table,
                 stop,
                 step_size,
                 &parse_starts(&starts, |name, text| fmu.parse_start(name, text))?,
                 recording,
+                &mut |columns| {
+                    if let Some(dir) = out_csv.parent().filter(|d| !d.as_os_str().is_empty()) {
+                        create_out_dir(dir)?;
+                    }
+                    *stream.borrow_mut() = Some(output::CsvStream::create(&out_csv, columns)?);
+                    Ok(())
+                },
+                &mut |row| stream.borrow_mut().as_mut().expect("started").row(row),
             )?;
-            if let Some(dir) = out_csv.parent().filter(|d| !d.as_os_str().is_empty()) {
-                std::fs::create_dir_all(dir)
-                    .with_context(|| format!("creating {}", dir.display()))?;
-            }
-            output::write_csv(&out_csv, &columns, &rows)?;
-            println!("wrote {} ({} rows)", out_csv.display(), rows.len());
+            let stream = stream.into_inner().expect("started");
+            let rows = stream.rows();
+            stream.finish()?;
+            println!("wrote {} ({rows} rows)", out_csv.display());
             Ok(())
         }
         UserCommand::Sweep {
@@ -669,6 +698,51 @@ pub fn execute(command: UserCommand, source: &dyn FmuSource) -> Result<()> {
     }
 }
 
+/// How many rows of a streamed run stay in memory for its plot.
+const PLOTTED_ROWS: usize = 20_000;
+
+/// Runs `f` with its rows streamed to the CSV file `csv` (the folder `out` made with the first
+/// row; a progress bar on stderr for a run of 10^5 points or more); the run and its stream, to
+/// be finished when every run of the command has succeeded.
+fn streamed(
+    out: &std::path::Path,
+    csv: &std::path::Path,
+    scenario: &Scenario,
+    f: impl FnOnce(&mut run::RowSink<'_>) -> Result<run::RunResult>,
+) -> Result<(run::RunResult, output::CsvStream)> {
+    let points = scenario.steps() + 1;
+    let bar = (points >= 100_000).then(|| {
+        let b = indicatif::ProgressBar::new(points);
+        b.set_style(
+            indicatif::ProgressStyle::with_template(
+                "{bar:40} {pos}/{len} points, {elapsed} elapsed, eta {eta}",
+            )
+            .expect("a valid template"),
+        );
+        b
+    });
+    let stream: std::cell::RefCell<Option<output::CsvStream>> = Default::default();
+    let result = f(&mut run::RowSink {
+        start: &mut |columns| {
+            create_out_dir(out)?;
+            *stream.borrow_mut() = Some(output::CsvStream::create(csv, columns)?);
+            Ok(())
+        },
+        row: &mut |row| {
+            if let Some(b) = &bar {
+                b.inc(1);
+            }
+            stream.borrow_mut().as_mut().expect("started").row(row)
+        },
+        keep: PLOTTED_ROWS,
+    });
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
+    let r = result?;
+    Ok((r, stream.into_inner().expect("started")))
+}
+
 /// Creates the output folder `out` (and its parents); the error names it.
 fn create_out_dir(out: &std::path::Path) -> Result<()> {
     std::fs::create_dir_all(out)
@@ -678,12 +752,7 @@ fn create_out_dir(out: &std::path::Path) -> Result<()> {
 /// The first communication point at which the pole of `r` has fallen (|x1| reached pi/2, or the
 /// state is no longer finite), in s.
 pub fn fall_time(r: &run::RunResult) -> Option<f64> {
-    let t = r.column("time")?;
-    let x1 = r.column("plant.x1")?;
-    t.iter()
-        .zip(&x1)
-        .find(|(_, x)| !x.is_finite() || x.abs() >= crate::master::evaluate::FALL_ANGLE)
-        .map(|(t, _)| *t)
+    r.fell_at
 }
 
 /// Prints the figures of the runs of scenario `name`, one row per (label, run): a table, or

@@ -1,5 +1,6 @@
-//! prnn-cosim, the co-simulation master of prnn-abc, floors from the bottom: what an interrupt
-//! removes ([`cleanup`]), scenario files ([`scenario`], nothing of FMI), the FMI 2.0 and 3.0 importer ([`import`]), the controllers
+//! prnn-cosim, the co-simulation master of prnn-abc, floors from the bottom: the FMI 2.0 and
+//! 3.0 importer ([`import`], the crate fmi-import, with [`cleanup`], what an interrupt removes),
+//! scenario files ([`scenario`]), the controllers
 //! behind one interface ([`baselines`]: PRNN-ABC through the FMU and the baselines), the one
 //! closed loop and what runs it ([`master`]: runs, SSP, open loop, lockstep evaluations, the
 //! plant with unmodelled dynamics, output as CSV and PNG), then the studies (the demo, sweeps,
@@ -9,9 +10,9 @@
 #![warn(missing_docs)]
 
 pub mod baselines;
-pub mod cleanup;
+pub use fmi_import::cleanup;
 pub mod cli;
-pub mod import;
+pub use fmi_import as import;
 pub mod master;
 pub mod scenario;
 pub mod studies;

@@ -143,23 +143,47 @@ fn an_entry_that_inflates_more_than_a_thousand_times_is_refused_as_a_zip_bomb() 
     says(&m, &p, "resources/zeros");
 }
 
+/// An archive of `entries` in which `entry` (5000 bytes of `a`) states 1000 bytes, in its local
+/// header and in the central directory.
+fn lying(d: &Path, name: &str, entry: &str, rest: &[(&str, &[u8])]) -> PathBuf {
+    let text = vec![b'a'; 5000];
+    let mut entries = rest.to_vec();
+    entries.push((entry, &text));
+    let p = archive(d, name, &entries);
+    patch(&p, &5000u32.to_le_bytes(), &1000u32.to_le_bytes());
+    p
+}
+
 #[test]
 fn an_entry_whose_stated_size_lies_is_refused() {
     let d = dir();
-    let text = vec![b'a'; 5000];
     let md = md2(VARS2);
-    let p = archive(
+    // The binary is read (for its header) before anything is unpacked.
+    let p = lying(
         d.path(),
         "lies.fmu",
-        &[
-            ("modelDescription.xml", md.as_bytes()),
-            ("resources/a.txt", &text),
-        ],
+        &binary2(),
+        &[("modelDescription.xml", md.as_bytes())],
     );
-    // The stated size, 5000 (0x1388), in the local header and the central directory: 1000.
-    patch(&p, &5000u32.to_le_bytes(), &1000u32.to_le_bytes());
     let m = refusal(&p, &ImportLimits::DEFAULT);
     says(&m, &p, "states 1000 bytes but inflates to more than 1000");
+    // Any other entry is held to its stated size as it is unpacked.
+    #[cfg(target_os = "linux")]
+    {
+        let lib = a_library_without_fmi();
+        let p = lying(
+            d.path(),
+            "lies-in-a-resource.fmu",
+            "resources/a.txt",
+            &[("modelDescription.xml", md.as_bytes()), (&binary2(), &lib)],
+        );
+        let m = refusal(&p, &ImportLimits::DEFAULT);
+        says(
+            &m,
+            &p,
+            "the entry resources/a.txt states 1000 bytes but inflates to more than 1000",
+        );
+    }
 }
 
 #[test]
@@ -633,5 +657,26 @@ fn an_ssp_with_a_document_type_declaration_is_refused() {
         &ssp_refusal(&p),
         &p,
         "SystemStructure.ssd has a document type declaration",
+    );
+}
+
+#[test]
+fn text_of_the_archive_that_a_refusal_quotes_stays_on_one_line() {
+    let d = dir();
+    // A control character and a newline inside a closing tag, which the XML parser quotes.
+    let md = md2(VARS2).replace("</ModelVariables>", "</ModelVariables\n\u{13}>");
+    let p = fmu_of(d.path(), md.as_bytes());
+    let m = refusal(&p, &ImportLimits::DEFAULT);
+    says(&m, &p, "is not well-formed XML");
+    assert!(
+        m.contains("\\n\\u{13}"),
+        "the characters are not escaped: {m}"
+    );
+    // An entry name with a newline.
+    let p = archive(d.path(), "name.fmu", &[("a\n/../b", b"x")]);
+    says(
+        &refusal(&p, &ImportLimits::DEFAULT),
+        &p,
+        "a\\n/../b climbs out with ..",
     );
 }

@@ -52,7 +52,10 @@ fn run<S: Slave + 'static>(
         LoopPlant::Borrowed(&mut plant),
         false,
     )?;
-    run.run(observe)?;
+    run.run(&mut |s| {
+        observe(s);
+        Ok(())
+    })?;
     Ok(plant.state())
 }
 

@@ -354,7 +354,11 @@ fn final_theta2_with(fmu: &Fmu, scenario: &Scenario, edit: fn(f64) -> f64) -> f6
     )
     .unwrap();
     let mut last = f64::NAN;
-    run.run(&mut |p| last = p.outputs[1]).unwrap();
+    run.run(&mut |p| {
+        last = p.outputs[1];
+        Ok(())
+    })
+    .unwrap();
     last
 }
 

@@ -47,8 +47,8 @@ pub fn evaluate_pair<'a>(
     let mut a_on = true;
     let mut b_on = true;
     while a_on || b_on {
-        a_on = a_on && a.control(&mut |_| {})?;
-        b_on = b_on && b.control(&mut |_| {})?;
+        a_on = a_on && a.control(&mut |_| Ok(()))?;
+        b_on = b_on && b.control(&mut |_| Ok(()))?;
         match (a_on, b_on, &mut a.plant, &mut b.plant) {
             (true, true, LoopPlant::Analytic(pa), LoopPlant::Analytic(pb)) if a.h == b.h => {
                 AnalyticPlant::step_pair(pa, pb, a.h);

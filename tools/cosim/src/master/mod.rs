@@ -293,8 +293,9 @@ impl<'a> ClosedLoop<'a> {
     }
 
     /// The communication point `k h`: measures, asks the law, records the figures and sets the
-    /// plant's inputs. Returns whether the plant is to be stepped (the run goes on).
-    pub fn control(&mut self, observe: &mut dyn FnMut(&Sample<'_>)) -> Result<bool> {
+    /// plant's inputs. Returns whether the plant is to be stepped (the run goes on); an error of
+    /// `observe` (e.g. writing the point) ends the run with that error.
+    pub fn control(&mut self, observe: &mut dyn FnMut(&Sample<'_>) -> Result<()>) -> Result<bool> {
         let (k, h) = (self.k, self.h);
         let t = k as f64 * h;
         let m = measure(self.plant.get(), self.scenario, self.wants_x2_dot, t);
@@ -315,7 +316,7 @@ impl<'a> ClosedLoop<'a> {
             disturbance,
             command,
             outputs: self.law.outputs().unwrap_or(&own),
-        });
+        })?;
         let error = m.state.x1 - m.reference.x1d;
         self.acc.add(t, error, m.state.x1, command.u);
         if command.u_raw < self.u_min - BOUND_TOLERANCE
@@ -388,7 +389,10 @@ impl<'a> ClosedLoop<'a> {
     /// Runs the loop to its end: at each point [`ClosedLoop::control`] (`observe` sees the
     /// point), the plant's step, [`ClosedLoop::advance`]. Returns the figures
     /// ([`ClosedLoop::finish`]).
-    pub fn run(mut self, observe: &mut dyn FnMut(&Sample<'_>)) -> Result<(Outcome, Metrics)> {
+    pub fn run(
+        mut self,
+        observe: &mut dyn FnMut(&Sample<'_>) -> Result<()>,
+    ) -> Result<(Outcome, Metrics)> {
         while self.control(observe)? {
             self.plant.get_mut().step(self.h);
             self.advance()?;
@@ -412,7 +416,10 @@ pub fn simulate<'a>(
     stop_on_fall: bool,
     observe: &mut dyn FnMut(&Sample<'_>),
 ) -> Result<(Outcome, Metrics)> {
-    ClosedLoop::new(controller, scenario, plant, stop_on_fall)?.run(observe)
+    ClosedLoop::new(controller, scenario, plant, stop_on_fall)?.run(&mut |s| {
+        observe(s);
+        Ok(())
+    })
 }
 
 /// What the controller would see of `plant` at `t` without a sensor: the state, the

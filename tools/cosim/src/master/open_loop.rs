@@ -253,6 +253,41 @@ pub fn run(
     starts: &[(String, StartValue)],
     recording: Recording,
 ) -> Result<(Vec<String>, Vec<Vec<f64>>)> {
+    let mut columns = Vec::new();
+    let mut rows = Vec::new();
+    run_with(
+        fmu,
+        inputs,
+        stop_time,
+        step_size,
+        starts,
+        recording,
+        &mut |c| {
+            columns = c.to_vec();
+            Ok(())
+        },
+        &mut |r| {
+            rows.push(r.to_vec());
+            Ok(())
+        },
+    )?;
+    Ok((columns, rows))
+}
+
+/// [`run`], handing the columns to `start` once the FMU is initialized and each row to `row`
+/// as it is made, so that a long run needs no memory for its rows (`prnn-cosim open-loop`
+/// streams them to its CSV file).
+#[allow(clippy::too_many_arguments)]
+pub fn run_with(
+    fmu: &Fmu,
+    inputs: &InputTable,
+    stop_time: f64,
+    step_size: f64,
+    starts: &[(String, StartValue)],
+    recording: Recording,
+    start: &mut dyn FnMut(&[String]) -> Result<()>,
+    row: &mut dyn FnMut(&[f64]) -> Result<()>,
+) -> Result<()> {
     if !(step_size.is_finite() && step_size > 0.0) {
         bail!("step size {step_size}: need a finite step size > 0");
     }
@@ -295,9 +330,11 @@ pub fn run(
     inputs.at_mixed(0.0, &mut u, &continuous, false);
     set_inputs(&mut instance, &in_groups, &u)?;
     instance.exit_initialization()?;
-    let mut rows = Vec::new();
+    let mut columns = vec!["time".to_string()];
+    columns.extend(outputs.iter().map(|v| v.name.clone()));
+    start(&columns)?;
     if recording == Recording::Importer {
-        rows.push(read_outputs(&mut instance, &out_groups, 0.0, width)?);
+        row(&read_outputs(&mut instance, &out_groups, 0.0, width)?)?;
     }
     let mut time = 0.0;
     let mut n: u64 = 0;
@@ -310,7 +347,7 @@ pub fn run(
         set_inputs(&mut instance, &in_groups, &u)
             .with_context(|| format!("setting the inputs at t = {time} s"))?;
         if recording == Recording::Sampled {
-            rows.push(read_outputs(&mut instance, &out_groups, time, width)?);
+            row(&read_outputs(&mut instance, &out_groups, time, width)?)?;
             if last {
                 break;
             }
@@ -326,15 +363,13 @@ pub fn run(
             .with_context(|| format!("the step from t = {time} s"))?;
         time = next;
         if recording == Recording::Importer {
-            rows.push(read_outputs(&mut instance, &out_groups, time, width)?);
+            row(&read_outputs(&mut instance, &out_groups, time, width)?)?;
         }
         if is_close(time, planned) {
             n += 1;
         }
     }
-    let mut columns = vec!["time".to_string()];
-    columns.extend(outputs.into_iter().map(|v| v.name));
-    Ok((columns, rows))
+    Ok(())
 }
 
 #[cfg(test)]

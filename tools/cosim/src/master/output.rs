@@ -55,8 +55,7 @@ pub fn write_whole_with(path: &Path, write: impl FnOnce(&Path) -> Result<()>) ->
 /// is as it was.
 pub struct Staged {
     dest: PathBuf,
-    dir: tempfile::TempDir,
-    _registered: crate::cleanup::Registered,
+    dir: crate::cleanup::TempFolder,
 }
 
 impl Staged {
@@ -72,13 +71,10 @@ impl Staged {
             .file_name()
             .map(|n| n.to_string_lossy().into_owned())
             .unwrap_or_else(|| "out".into());
-        let dir = tempfile::Builder::new()
-            .prefix(&format!(".{name}.partial-"))
-            .tempdir_in(&parent)
+        let dir = crate::cleanup::TempFolder::new_in(&format!(".{name}.partial-"), &parent)
             .with_context(|| format!("creating a folder beside {}", dest.display()))?;
         Ok(Self {
             dest: dest.to_path_buf(),
-            _registered: crate::cleanup::register(dir.path()),
             dir,
         })
     }
@@ -91,11 +87,9 @@ impl Staged {
     /// Moves the folder into place: the old destination, if any, is renamed aside first and
     /// removed after.
     pub fn commit(self) -> Result<()> {
-        let Self {
-            dest,
-            dir,
-            _registered,
-        } = self;
+        let Self { dest, dir } = self;
+        // Kept on the interrupt's list until it is in place.
+        let _registered = crate::cleanup::register(dir.path());
         let mut old = dir.path().as_os_str().to_owned();
         old.push(".old");
         let old = PathBuf::from(old);

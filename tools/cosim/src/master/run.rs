@@ -44,8 +44,12 @@ pub struct RunResult {
     pub plant: PlantKind,
     /// Column names: time, every FMU output, x1d, d, and the plant's state.
     pub columns: Vec<String>,
-    /// One row per communication point.
+    /// One row per communication point; of a streamed run ([`RowSink`]), evenly spaced rows
+    /// (the first and the last among them), at most [`RowSink::keep`].
     pub rows: Vec<Vec<f64>>,
+    /// The first communication point at which the pole had fallen (|x1| reached pi/2, or the
+    /// state was no longer finite), in s; of every point, streamed or not.
+    pub fell_at: Option<f64>,
     /// Figures of the run.
     pub metrics: RunMetrics,
     /// The force bounds the controller used, in N.
@@ -63,6 +67,17 @@ impl RunResult {
 }
 
 pub use super::unmodelled::{analytic_plant, make_plant, unmodelled_plant};
+
+/// Where the rows of a streamed run go as they are made, so that a run of any length needs no
+/// memory for them (`prnn-cosim run` writes them to its CSV files).
+pub struct RowSink<'s> {
+    /// Called once with the columns, before the first row.
+    pub start: &'s mut dyn FnMut(&[String]) -> Result<()>,
+    /// Called with each row; an error ends the run with it.
+    pub row: &'s mut dyn FnMut(&[f64]) -> Result<()>,
+    /// How many rows, evenly spaced, the [`RunResult`] keeps (for a plot).
+    pub keep: usize,
+}
 
 /// `scenario` with the start values `overrides` (of `--start`) after its own: each checked on
 /// its own by the controller's variable table ([`check_controller_start`], the message naming
@@ -113,7 +128,18 @@ pub fn run_controller<'a>(
     kind: PlantKind,
 ) -> Result<RunResult> {
     let plant = LoopPlant::new(scenario, kind)?;
-    record(controller, scenario, kind, plant)
+    record(controller, scenario, kind, plant, None)
+}
+
+/// [`run_controller`] with its rows streamed to `sink`.
+pub fn run_controller_into<'a>(
+    controller: Controller<'a>,
+    scenario: &'a Scenario,
+    kind: PlantKind,
+    sink: &mut RowSink<'_>,
+) -> Result<RunResult> {
+    let plant = LoopPlant::new(scenario, kind)?;
+    record(controller, scenario, kind, plant, Some(sink))
 }
 
 /// Runs `scenario` as [`run_scenario`] does, with the plant FMU `plant_fmu` (CartPole,
@@ -146,12 +172,39 @@ pub fn run_controller_with_plant_fmu(
     scenario: &Scenario,
     kind: PlantKind,
 ) -> Result<RunResult> {
+    with_plant_fmu(controller, plant_fmu, scenario, kind, None)
+}
+
+/// [`run_controller_with_plant_fmu`] with its rows streamed to `sink`.
+pub fn run_controller_with_plant_fmu_into(
+    controller: Controller<'_>,
+    plant_fmu: &Fmu,
+    scenario: &Scenario,
+    kind: PlantKind,
+    sink: &mut RowSink<'_>,
+) -> Result<RunResult> {
+    with_plant_fmu(controller, plant_fmu, scenario, kind, Some(sink))
+}
+
+fn with_plant_fmu(
+    controller: Controller<'_>,
+    plant_fmu: &Fmu,
+    scenario: &Scenario,
+    kind: PlantKind,
+    sink: Option<&mut RowSink<'_>>,
+) -> Result<RunResult> {
     scenario
         .plant
         .check_unmodelled_supported(PlantKind::Rapier, "a plant FMU")?;
     let echo_log = matches!(controller, Controller::Fmu(_, o) if o.echo_log);
     let mut plant = FmuPlant::new(plant_fmu, scenario, echo_log)?;
-    let result = record(controller, scenario, kind, LoopPlant::Borrowed(&mut plant));
+    let result = record(
+        controller,
+        scenario,
+        kind,
+        LoopPlant::Borrowed(&mut plant),
+        sink,
+    );
     if let Some(e) = plant.error.take() {
         return Err(e.context("the plant FMU"));
     }
@@ -277,12 +330,14 @@ impl Plant for FmuPlant<'_> {
 }
 
 /// Runs the master's one closed loop of `controller` with `plant` and records every point: the
-/// time, the law's outputs ([`ClosedLoop::output_names`]), `x1d`, `d` and the plant's state.
+/// time, the law's outputs ([`ClosedLoop::output_names`]), `x1d`, `d` and the plant's state;
+/// kept whole, or streamed to `sink`.
 fn record<'a>(
     controller: Controller<'a>,
     scenario: &'a Scenario,
     kind: PlantKind,
     plant: LoopPlant<'a>,
+    mut sink: Option<&mut RowSink<'_>>,
 ) -> Result<RunResult> {
     let run = ClosedLoop::new(controller, scenario, plant, false)?;
     let mut columns = vec!["time".to_string()];
@@ -293,9 +348,22 @@ fn record<'a>(
             .map(|s| s.to_string()),
     );
     let bounds = run.bounds();
-    let mut rows = Vec::with_capacity(scenario.steps() as usize + 1);
+    let points = scenario.steps() + 1;
+    // Every `stride`-th row is kept (all of them without a sink), and the last one.
+    let stride = match &sink {
+        Some(s) => points.div_ceil(s.keep.max(2) as u64 - 1).max(1),
+        None => 1,
+    };
+    if let Some(s) = sink.as_mut() {
+        (s.start)(&columns)?;
+    }
+    let mut rows = Vec::with_capacity((points / stride + 1) as usize);
+    let mut row = Vec::with_capacity(columns.len());
+    let mut last_kept = true;
+    let mut fell_at = None;
+    let mut k = 0u64;
     let (_, m) = run.run(&mut |p| {
-        let mut row = Vec::with_capacity(columns.len());
+        row.clear();
         row.push(p.t);
         row.extend_from_slice(p.outputs);
         row.extend([
@@ -306,8 +374,24 @@ fn record<'a>(
             p.state.xc,
             p.state.vc,
         ]);
-        rows.push(row);
+        if fell_at.is_none()
+            && (!p.state.x1.is_finite() || p.state.x1.abs() >= super::evaluate::FALL_ANGLE)
+        {
+            fell_at = Some(p.t);
+        }
+        if let Some(s) = sink.as_mut() {
+            (s.row)(&row)?;
+        }
+        last_kept = k % stride == 0;
+        if last_kept {
+            rows.push(row.clone());
+        }
+        k += 1;
+        Ok(())
     })?;
+    if !last_kept {
+        rows.push(row);
+    }
     let truth = scenario.plant.params.model().theta();
     let true_theta = [truth[0], truth[1], truth[2]];
     let last = rows.last().expect("at least one row");
@@ -323,6 +407,7 @@ fn record<'a>(
         plant: kind,
         columns,
         rows,
+        fell_at,
         metrics: RunMetrics {
             settling_time: m.settling_time,
             overshoot_percent: m.overshoot_percent,

@@ -266,8 +266,7 @@ pub fn run(fmu: &Path, sweep: Option<&Path>, python: Option<&Path>) -> Result<()
     }
     if let Some(file) = sweep {
         let sw = crate::studies::sweep::Sweep::load(file)?;
-        let out = tempfile::tempdir()?;
-        let _registered = crate::cleanup::register(out.path());
+        let out = crate::cleanup::TempFolder::new("bench-sweep-")?;
         let options = crate::studies::sweep::Options {
             threads: None,
             shard: None,
@@ -327,8 +326,7 @@ const BENCH_FMPY: &str = include_str!("../../../scripts/bench_fmpy.py");
 pub fn fmpy_period_us(python: &Path, fmu: &Path, periods: u64) -> Result<f64> {
     use anyhow::Context;
     // The script travels inside the binary, so that an installed prnn-cosim needs no checkout.
-    let dir = tempfile::tempdir()?;
-    let _registered = crate::cleanup::register(dir.path());
+    let dir = crate::cleanup::TempFolder::new("bench-fmpy-")?;
     let script = dir.path().join("bench_fmpy.py");
     std::fs::write(&script, BENCH_FMPY)?;
     let out = std::process::Command::new(python)
@@ -423,8 +421,7 @@ pub fn anchors(
             ANCHOR_FILES.join(", ")
         );
     }
-    let work = tempfile::Builder::new().prefix("anchors-").tempdir()?;
-    let _registered = crate::cleanup::register(work.path());
+    let work = crate::cleanup::TempFolder::new("anchors-")?;
     let cc = std::env::var_os("CC").unwrap_or_else(|| "cc".into());
     let compile = |src: &str, exe: &str, libs: &[&str]| -> Result<std::path::PathBuf> {
         let out = work.path().join(exe);

@@ -32,10 +32,11 @@
 //! holds after the last pass are the start of the run. A connection from a component to itself
 //! is refused ([`parse_system_structure`]): it would feed a component's output to its own input a step late.
 //!
-//! The archive is read as hostile ([`crate::import::archive::unpack`]): an SSP file is unpacked
-//! and its system structure checked within [`Options::limits`], a component whose source is
-//! not in the archive (or lies outside it) is refused by name, and each component's FMU is
-//! loaded within the same limits.
+//! The archive is read as hostile ([`inspect`]): before anything is unpacked, the SSP file, its
+//! system structure, each component's FMU and the connections are checked within
+//! [`Options::limits`] from the archive's bytes (a component whose source is not in the archive,
+//! or lies outside it, is refused by name); each component's FMU is then loaded within the same
+//! limits.
 //!
 //! Because of that delay the force the plant applies over `[t, t + h]` (the `u` read at `t`,
 //! computed from the inputs of `t - h`) is not the command the controller remembers for its
@@ -44,94 +45,14 @@
 //! scenario loop ([`crate::master`]), which reads `u` after setting the inputs, they are equal
 //! and the two settings give the same bits.
 
-pub mod read;
 pub mod write;
 
-pub use read::*;
+pub use fmi_import::ssp::*;
 pub use write::*;
 
-use crate::import::{BaseType, Fmu, ImportLimits};
-use anyhow::{anyhow, bail, ensure, Context, Result};
+use crate::import::{Fmu, ImportLimits};
+use anyhow::{ensure, Context, Result};
 use std::path::Path;
-
-/// Checks the connections of `ssd` against the components' FMUs `fmus` before anything runs:
-/// each end names a variable of its component, a connection runs from an output to an input,
-/// both ends are Real (the master exchanges Real values) with the same unit where both declare
-/// one, and an input has one source. The message names the connection as `to.input <- from.output`.
-pub fn validate(ssd: &SystemStructure, fmus: &[Fmu]) -> Result<()> {
-    let name = |i: usize, v: &str| format!("{}.{v}", ssd.components[i].name);
-    for c in &ssd.connections {
-        let what = format!(
-            "connection {} <- {}",
-            name(c.to, &c.input),
-            name(c.from, &c.output)
-        );
-        let out = fmus[c.from].variable(&c.output).map_err(|_| {
-            anyhow!(
-                "{what}: {} has no variable {}",
-                ssd.components[c.from].name,
-                c.output
-            )
-        })?;
-        let inp = fmus[c.to].variable(&c.input).map_err(|_| {
-            anyhow!(
-                "{what}: {} has no variable {}",
-                ssd.components[c.to].name,
-                c.input
-            )
-        })?;
-        ensure!(
-            out.causality == "output",
-            "{what}: {} is an {}, not an output (a connection runs from an output to an input)",
-            name(c.from, &c.output),
-            out.causality
-        );
-        ensure!(
-            inp.causality == "input",
-            "{what}: {} is an {}, not an input (a connection runs from an output to an input)",
-            name(c.to, &c.input),
-            inp.causality
-        );
-        ensure!(
-            out.base_type == BaseType::Real && inp.base_type == BaseType::Real,
-            "{what}: both ends must be Real (Float64) variables; they are {:?} and {:?}",
-            out.base_type,
-            inp.base_type
-        );
-    }
-    for (k, c) in ssd.connections.iter().enumerate() {
-        let sources: Vec<String> = ssd.connections[..=k]
-            .iter()
-            .chain(&ssd.connections[k + 1..])
-            .filter(|d| d.to == c.to && d.input == c.input)
-            .map(|d| name(d.from, &d.output))
-            .collect();
-        ensure!(
-            sources.len() == 1,
-            "{} <- {}: an input has exactly one source",
-            name(c.to, &c.input),
-            sources.join(" and ")
-        );
-    }
-    // The master converts no units (the SSD declares no unit conversions): where both ends
-    // declare one, they must be the same.
-    for c in &ssd.connections {
-        if let (Some(a), Some(b)) = (
-            fmus[c.from].units.get(&c.output),
-            fmus[c.to].units.get(&c.input),
-        ) {
-            ensure!(
-                a == b,
-                "connection {} <- {}: the units differ: {} is in {a}, {} in {b}",
-                name(c.to, &c.input),
-                name(c.from, &c.output),
-                name(c.from, &c.output),
-                name(c.to, &c.input)
-            );
-        }
-    }
-    Ok(())
-}
 
 /// How the master runs an SSP file.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -193,36 +114,12 @@ pub fn run_with(
     start: &mut dyn FnMut(&[String]) -> Result<()>,
     row: &mut dyn FnMut(&[f64]) -> Result<()>,
 ) -> Result<()> {
-    let dir = tempfile::Builder::new().prefix("ssp-").tempdir()?;
-    let _registered = crate::cleanup::register(dir.path());
-    crate::import::archive::unpack(path, dir.path(), &options.limits)?;
-    let xml = crate::import::xml_check::read_checked(
-        path,
-        dir.path(),
-        "SystemStructure.ssd",
-        &options.limits,
-    )?;
-    let ssd = parse_system_structure(&xml)
-        .with_context(|| format!("{}: SystemStructure.ssd", path.display()))?;
-    for c in &ssd.components {
-        let source = dir.path().join(&c.source);
-        // The rule of the archive's own entry names ([`crate::import::archive::unpack`]).
-        if let Err(why) = crate::import::archive::check_name(&c.source) {
-            bail!(
-                "{}: component {}: its source {} {why}",
-                path.display(),
-                c.name,
-                c.source
-            );
-        }
-        ensure!(
-            source.is_file(),
-            "{}: component {}: its source {} is not in the archive",
-            path.display(),
-            c.name,
-            c.source
-        );
-    }
+    // Everything is checked from the archive's bytes before anything is written or loaded.
+    let bytes = crate::import::archive::read_file(path, &options.limits)?;
+    let shown = path.display().to_string();
+    let (ssd, _) = inspect(&bytes, &shown, &options.limits)?;
+    let dir = crate::cleanup::TempFolder::new("ssp-")?;
+    crate::import::archive::Archive::open(&bytes, &shown, &options.limits)?.unpack(dir.path())?;
     let t0 = ssd.start_time;
     let stop = options
         .stop_time
@@ -253,7 +150,6 @@ pub fn run_with(
                 .with_context(|| format!("component {} ({})", c.name, c.source))
         })
         .collect::<Result<Vec<_>>>()?;
-    validate(&ssd, &fmus).with_context(|| format!("{}", path.display()))?;
     let mut instances = Vec::new();
     for (c, fmu) in ssd.components.iter().zip(&fmus) {
         let mut i = fmu.instantiate(&c.name, false)?;

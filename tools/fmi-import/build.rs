@@ -1,7 +1,7 @@
 //! Compiles the variadic logger shim of the FMU importer.
 fn main() {
-    println!("cargo:rerun-if-changed=src/import/logger.c");
+    println!("cargo:rerun-if-changed=src/logger.c");
     cc::Build::new()
-        .file("src/import/logger.c")
+        .file("src/logger.c")
         .compile("prnn_master_logger");
 }

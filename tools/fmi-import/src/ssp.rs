@@ -1,7 +1,12 @@
-//! Reading an SSP 1.0 system structure: components, parameter bindings, connections and the
-//! default experiment.
+//! Reading an SSP 1.0 file as hostile: its system structure (components, parameter bindings,
+//! connections and the default experiment, [`parse_system_structure`]), the components' FMUs
+//! inside it, and the connections checked against what those FMUs declare ([`validate`]), all
+//! from the archive's bytes ([`inspect`]) before anything is written or loaded.
 
-use anyhow::{bail, ensure, Context, Result};
+use crate::archive::{check_name, Archive, EntryKind, ImportLimits};
+use crate::description::Description;
+use crate::model_description::BaseType;
+use anyhow::{anyhow, bail, ensure, Context, Result};
 use serde::Deserialize;
 
 #[derive(Deserialize)]
@@ -275,4 +280,127 @@ pub fn parse_system_structure(xml: &str) -> Result<SystemStructure> {
         stop_time,
         step_size,
     })
+}
+
+/// Checks the SSP archive `bytes` (shown as `shown` in every message, e.g. its path) before
+/// anything of it is written or loaded: the archive ([`Archive::open`]), its
+/// `SystemStructure.ssd` ([`crate::xml_check`], [`parse_system_structure`]), each component's
+/// source (a file of the archive, by the archive's own entry-name rule), each component's FMU
+/// ([`crate::inspect`], within the same limits) and the connections ([`validate`]). The
+/// system structure and, in component order, what each component's FMU declares.
+pub fn inspect(
+    bytes: &[u8],
+    shown: &str,
+    limits: &ImportLimits,
+) -> Result<(SystemStructure, Vec<Description>)> {
+    checked(bytes, shown, limits).map_err(crate::archive::one_line)
+}
+
+fn checked(
+    bytes: &[u8],
+    shown: &str,
+    limits: &ImportLimits,
+) -> Result<(SystemStructure, Vec<Description>)> {
+    let mut archive = Archive::open(bytes, shown, limits)?;
+    let xml = crate::xml_check::read_from(&mut archive, "SystemStructure.ssd", limits)?;
+    let ssd =
+        parse_system_structure(&xml).with_context(|| format!("{shown}: SystemStructure.ssd"))?;
+    let mut fmus = Vec::with_capacity(ssd.components.len());
+    for c in &ssd.components {
+        let source = &c.source;
+        let what = format!("{shown}: component {}: its source {source}", c.name);
+        if let Err(why) = check_name(source) {
+            bail!("{what} {why}");
+        }
+        ensure!(
+            archive.kind(source) == Some(EntryKind::File),
+            "{what} is not in the archive"
+        );
+        let fmu = archive
+            .read(source, limits.max_unpacked_bytes)
+            .map_err(|why| anyhow!("{shown}: {why}"))?;
+        let inner = format!("{shown}: component {} ({source})", c.name);
+        fmus.push(crate::description::inspect(&fmu, &inner, limits)?);
+    }
+    validate(&ssd, &fmus.iter().collect::<Vec<_>>()).with_context(|| shown.to_string())?;
+    Ok((ssd, fmus))
+}
+
+/// Checks the connections of `ssd` against what the components' FMUs declare (`fmus`, in component order) before anything runs:
+/// each end names a variable of its component, a connection runs from an output to an input,
+/// both ends are Real (the master exchanges Real values) with the same unit where both declare
+/// one, and an input has one source. The message names the connection as `to.input <- from.output`.
+pub fn validate(ssd: &SystemStructure, fmus: &[&Description]) -> Result<()> {
+    let name = |i: usize, v: &str| format!("{}.{v}", ssd.components[i].name);
+    for c in &ssd.connections {
+        let what = format!(
+            "connection {} <- {}",
+            name(c.to, &c.input),
+            name(c.from, &c.output)
+        );
+        let out = fmus[c.from].variable(&c.output).map_err(|_| {
+            anyhow!(
+                "{what}: {} has no variable {}",
+                ssd.components[c.from].name,
+                c.output
+            )
+        })?;
+        let inp = fmus[c.to].variable(&c.input).map_err(|_| {
+            anyhow!(
+                "{what}: {} has no variable {}",
+                ssd.components[c.to].name,
+                c.input
+            )
+        })?;
+        ensure!(
+            out.causality == "output",
+            "{what}: {} is an {}, not an output (a connection runs from an output to an input)",
+            name(c.from, &c.output),
+            out.causality
+        );
+        ensure!(
+            inp.causality == "input",
+            "{what}: {} is an {}, not an input (a connection runs from an output to an input)",
+            name(c.to, &c.input),
+            inp.causality
+        );
+        ensure!(
+            out.base_type == BaseType::Real && inp.base_type == BaseType::Real,
+            "{what}: both ends must be Real (Float64) variables; they are {:?} and {:?}",
+            out.base_type,
+            inp.base_type
+        );
+    }
+    for (k, c) in ssd.connections.iter().enumerate() {
+        let sources: Vec<String> = ssd.connections[..=k]
+            .iter()
+            .chain(&ssd.connections[k + 1..])
+            .filter(|d| d.to == c.to && d.input == c.input)
+            .map(|d| name(d.from, &d.output))
+            .collect();
+        ensure!(
+            sources.len() == 1,
+            "{} <- {}: an input has exactly one source",
+            name(c.to, &c.input),
+            sources.join(" and ")
+        );
+    }
+    // The master converts no units (the SSD declares no unit conversions): where both ends
+    // declare one, they must be the same.
+    for c in &ssd.connections {
+        if let (Some(a), Some(b)) = (
+            fmus[c.from].units.get(&c.output),
+            fmus[c.to].units.get(&c.input),
+        ) {
+            ensure!(
+                a == b,
+                "connection {} <- {}: the units differ: {} is in {a}, {} in {b}",
+                name(c.to, &c.input),
+                name(c.from, &c.output),
+                name(c.from, &c.output),
+                name(c.to, &c.input)
+            );
+        }
+    }
+    Ok(())
 }

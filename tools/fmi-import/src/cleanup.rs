@@ -2,8 +2,9 @@
 //! master makes (an unpacked FMU or SSP file, an output folder under construction) is
 //! registered here while it lives; on SIGINT or SIGTERM ([`on_interrupt`]) the program says
 //! "interrupted", removes every registered folder and exits with status 130. A sweep's
-//! `runs.partial.csv` is not a temporary folder: it stays, for `--resume`. The bottom floor of
-//! the master, with no dependency on the rest of it.
+//! `runs.partial.csv` is not a temporary folder: it stays, for `--resume`. [`TempFolder`] is a
+//! temporary folder registered for as long as it lives. The bottom floor of the importer and
+//! the master, with no dependency on the rest of either.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -35,6 +36,49 @@ impl Drop for Registered {
             .lock()
             .unwrap_or_else(|e| e.into_inner())
             .remove(&self.0);
+    }
+}
+
+/// A temporary folder, removed when dropped and, while it lives, on an interrupt.
+#[derive(Debug)]
+pub struct TempFolder {
+    // Declared first, dropped first: off the list before the folder goes.
+    _registered: Registered,
+    dir: tempfile::TempDir,
+}
+
+impl TempFolder {
+    /// A new folder named `<prefix>...` in the system's temporary folder.
+    pub fn new(prefix: &str) -> std::io::Result<Self> {
+        Ok(Self::registered(
+            tempfile::Builder::new().prefix(prefix).tempdir()?,
+        ))
+    }
+
+    /// A new folder named `<prefix>...` inside `parent`.
+    pub fn new_in(prefix: &str, parent: &Path) -> std::io::Result<Self> {
+        Ok(Self::registered(
+            tempfile::Builder::new().prefix(prefix).tempdir_in(parent)?,
+        ))
+    }
+
+    fn registered(dir: tempfile::TempDir) -> Self {
+        Self {
+            _registered: register(dir.path()),
+            dir,
+        }
+    }
+
+    /// The folder.
+    pub fn path(&self) -> &Path {
+        self.dir.path()
+    }
+
+    /// Keeps the folder: it is neither removed when dropped nor on an interrupt; its path.
+    pub fn keep(self) -> PathBuf {
+        let Self { _registered, dir } = self;
+        drop(_registered);
+        dir.keep()
     }
 }
 

@@ -5,7 +5,11 @@ use super::fmi2::*;
 use super::fmi3::*;
 use super::logger::*;
 use super::model_description::*;
-use crate::scenario::{StartValue, ValueKind};
+use crate::archive::{self, ImportLimits};
+use crate::description::{inspect_archive, Description};
+use crate::fmi2::load_api2;
+use crate::fmi3::load_api3;
+use crate::start::{StartValue, ValueKind};
 use anyhow::{anyhow, bail, Context, Result};
 use fmi_export::fmi2::types::*;
 use libloading::Library;
@@ -18,33 +22,26 @@ pub(crate) enum Api {
     V3(Api3),
 }
 
-/// An unpacked and loaded FMU (one binary, any number of instances).
+/// An unpacked and loaded FMU (one binary, any number of instances). What it declares is its
+/// [`Description`], which it dereferences to (`fmu.variables`, `fmu.variable(name)`).
 pub struct Fmu {
-    /// The FMI version of the FMU.
-    pub version: FmiVersion,
-    /// `modelName`.
-    pub model_name: String,
-    /// The GUID (FMI 2.0) or instantiation token (FMI 3.0).
-    pub token: String,
-    /// Its variables in XML order.
-    pub variables: Vec<ImportedVariable>,
-    /// The items (name, value) of each enumeration variable's declared type, by variable name.
-    pub enumerations: std::collections::BTreeMap<String, Vec<(String, i64)>>,
-    /// The unit of each real variable that has one, by variable name.
-    pub units: std::collections::BTreeMap<String, String>,
+    /// What its model description declares.
+    pub description: Description,
     pub(crate) api: Api,
     pub(crate) _library: Library,
-    pub(crate) dir: tempfile::TempDir,
-    /// `dir` on the list of folders an interrupt removes.
-    pub(crate) _registered: crate::cleanup::Registered,
+    /// The folder it was unpacked into, removed with it (and on an interrupt).
+    pub(crate) dir: crate::cleanup::TempFolder,
 }
 
-impl Fmu {
-    /// The folder the FMU was unpacked into (it lives as long as the `Fmu`).
-    pub fn unpacked_dir(&self) -> &Path {
-        self.dir.path()
-    }
+impl std::ops::Deref for Fmu {
+    type Target = Description;
 
+    fn deref(&self) -> &Description {
+        &self.description
+    }
+}
+
+impl Description {
     /// The variable called `name`.
     pub fn variable(&self, name: &str) -> Result<&ImportedVariable> {
         self.variables
@@ -115,6 +112,13 @@ impl Fmu {
         self.variables
             .iter()
             .filter(move |v| v.causality == causality)
+    }
+}
+
+impl Fmu {
+    /// The folder the FMU was unpacked into (it lives as long as the `Fmu`).
+    pub fn unpacked_dir(&self) -> &Path {
+        self.dir.path()
     }
 
     /// A new instance called `name`; its warnings and errors are passed on to stderr, and every
@@ -578,5 +582,48 @@ impl Drop for Instance<'_> {
             }
             free(self.component);
         }
+    }
+}
+
+impl Fmu {
+    /// Unzips `path` into a temporary folder, reads the model description and loads the binary
+    /// of this platform, within the default [`ImportLimits`]. An FMU of a version or kind this
+    /// importer cannot run (FMI 1.0, Model Exchange only) is refused with a one-line reason.
+    pub fn load(path: &Path) -> Result<Self> {
+        Self::load_with(path, &ImportLimits::DEFAULT)
+    }
+
+    /// [`Fmu::load`] within `limits`. Nothing of the FMU is trusted before it is loaded: the
+    /// archive, its model description and the header of its binary pass [`crate::inspect`] before
+    /// anything is written; the archive is then unpacked into a temporary folder (each entry
+    /// held to its stated size) and the binary loaded. Each refusal is one line naming the FMU.
+    pub fn load_with(path: &Path, limits: &ImportLimits) -> Result<Self> {
+        Self::checked_load(path, limits).map_err(archive::one_line)
+    }
+
+    fn checked_load(path: &Path, limits: &ImportLimits) -> Result<Self> {
+        let bytes = archive::read_file(path, limits)?;
+        let shown = path.display().to_string();
+        let mut archive = archive::Archive::open(&bytes, &shown, limits)?;
+        let description = inspect_archive(&mut archive, limits)?;
+        let dir = crate::cleanup::TempFolder::new("fmu-")?;
+        archive.unpack(dir.path())?;
+        let binary_path = description.binary_path()?;
+        let binary = dir.path().join(&binary_path);
+        // SAFETY: loading a shared library runs its initialisers; an FMU is trusted code once
+        // its archive, description and binary have passed the checks above.
+        let library = unsafe { Library::new(&binary) }
+            .map_err(|e| anyhow!("{shown}: loading {binary_path}: {e}"))?;
+        let api = match description.version {
+            FmiVersion::V2 => load_api2(&library).map(Api::V2),
+            FmiVersion::V3 => load_api3(&library).map(Api::V3),
+        }
+        .map_err(|e| anyhow!("{shown}: {e}"))?;
+        Ok(Self {
+            description,
+            api,
+            _library: library,
+            dir,
+        })
     }
 }

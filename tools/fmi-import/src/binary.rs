@@ -4,9 +4,8 @@
 //! library would otherwise be mapped and crash the process on first touch (a bus error), and a
 //! library for another platform would fail with the loader's words about a temporary path.
 
-use super::archive::Le;
+use super::archive::{Archive, EntryKind, ImportLimits, Le};
 use anyhow::{bail, Result};
-use std::path::Path;
 
 /// A binary format and processor, as read from a file's header.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -30,21 +29,25 @@ fn native() -> Kind {
     Kind { format, machine }
 }
 
-/// Checks the library at `path` (shown as `shown`, its path inside the FMU) before it is loaded:
-/// see the module's documentation. The error is a phrase naming `shown`.
-pub fn check(path: &Path, shown: &str) -> Result<()> {
-    let meta = match std::fs::metadata(path) {
-        Ok(meta) => meta,
-        Err(_) => bail!("has no binary {shown} for this platform"),
-    };
-    if meta.is_dir() {
-        bail!("{shown} is a folder, not a shared library");
+/// Checks the library `name` (a path inside the FMU) of `archive` before it is unpacked and
+/// loaded: see the module's documentation. The error is a phrase naming `name`.
+pub fn check(archive: &mut Archive<'_>, name: &str, limits: &ImportLimits) -> Result<()> {
+    match archive.kind(name) {
+        None => bail!("has no binary {name} for this platform"),
+        Some(EntryKind::Folder) => bail!("{name} is a folder, not a shared library"),
+        Some(EntryKind::File) => {}
     }
-    let bytes = std::fs::read(path).map_err(|e| anyhow::anyhow!("reading {shown}: {e}"))?;
+    let bytes = archive.read(name, limits.max_unpacked_bytes)?;
+    check_bytes(&bytes, name)
+}
+
+/// Checks the library `bytes` (shown as `shown`): not empty, whole, and of this machine's
+/// format and processor. The error is a phrase naming `shown`.
+pub fn check_bytes(bytes: &[u8], shown: &str) -> Result<()> {
     if bytes.is_empty() {
         bail!("{shown} is an empty file, not a shared library");
     }
-    let kind = inspect(&bytes).map_err(|why| anyhow::anyhow!("{shown} {why}"))?;
+    let kind = inspect(bytes).map_err(|why| anyhow::anyhow!("{shown} {why}"))?;
     let native = native();
     if kind != native {
         bail!(

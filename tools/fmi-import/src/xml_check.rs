@@ -5,34 +5,18 @@
 //! for a model description, a limit on the variables and value references that are unsigned
 //! 32-bit numbers. Each refusal is one line naming the archive, the file and what is wrong.
 
-use super::archive::ImportLimits;
+use super::archive::{Archive, ImportLimits};
 use anyhow::{anyhow, bail, Result};
 use quick_xml::events::Event;
-use std::path::Path;
 
-/// The text of the XML file `file` (a path inside the archive) of the archive `archive`,
-/// unpacked into `dir`, once it has passed the checks of the module's documentation.
-pub fn read_checked(
-    archive: &Path,
-    dir: &Path,
-    file: &str,
-    limits: &ImportLimits,
-) -> Result<String> {
-    let shown = archive.display();
-    let path = dir.join(file);
-    let meta = std::fs::metadata(&path).map_err(|_| anyhow!("{shown}: has no {file}"))?;
-    if meta.is_dir() {
-        bail!("{shown}: {file} is a folder, not a file");
-    }
-    if meta.len() > limits.max_description_bytes {
-        bail!(
-            "{shown}: {file} is {} bytes, more than the limit of {} bytes",
-            meta.len(),
-            limits.max_description_bytes
-        );
-    }
-    let bytes = std::fs::read(&path).map_err(|e| anyhow!("{shown}: reading {file}: {e}"))?;
-    check_text(bytes, limits).map_err(|why| anyhow!("{shown}: {file} {why}"))
+/// The text of the XML file `file` of `archive`, within `limits`: no larger than
+/// [`ImportLimits::max_description_bytes`], then [`check_text`]. The message names the archive
+/// and the file.
+pub fn read_from(archive: &mut Archive<'_>, file: &str, limits: &ImportLimits) -> Result<String> {
+    let bytes = archive
+        .read(file, limits.max_description_bytes)
+        .map_err(|why| anyhow!("{}: {why}", archive.shown()))?;
+    check_text(bytes, limits).map_err(|why| anyhow!("{}: {file} {why}", archive.shown()))
 }
 
 /// The text of the XML document `bytes`, or why it is refused (a phrase that follows the file's
