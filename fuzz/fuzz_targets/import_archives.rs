@@ -19,7 +19,7 @@
 //! the archive.
 #![no_main]
 
-use fmi_import::{ImportLimits, ssp};
+use fmi_import::{ssp, ImportLimits};
 use std::io::Write;
 
 const FMU: &str = "fuzz.fmu";
@@ -30,7 +30,10 @@ fn one_line<T>(result: anyhow::Result<T>, shown: &str) {
     if let Err(e) = result {
         let message = format!("{e:#}");
         assert!(!message.contains('\n'), "not one line: {message:?}");
-        assert!(message.contains(shown), "does not name {shown}: {message:?}");
+        assert!(
+            message.contains(shown),
+            "does not name {shown}: {message:?}"
+        );
     }
 }
 
@@ -61,7 +64,11 @@ fn header_only_library() -> Vec<u8> {
     elf[5] = 1; // little-endian
     elf[6] = 1;
     elf[16] = 3; // a shared object
-    let machine: u16 = if cfg!(target_arch = "aarch64") { 183 } else { 62 };
+    let machine: u16 = if cfg!(target_arch = "aarch64") {
+        183
+    } else {
+        62
+    };
     elf[18..20].copy_from_slice(&machine.to_le_bytes());
     elf
 }
@@ -71,7 +78,10 @@ fn fmu_of(md: &[u8]) -> Vec<u8> {
     let (platform, suffix) = fmi_import::platform_of(fmi_import::FmiVersion::V2).unwrap();
     zip_of(&[
         ("modelDescription.xml".into(), md),
-        (format!("binaries/{platform}/M.{suffix}"), &header_only_library()),
+        (
+            format!("binaries/{platform}/M.{suffix}"),
+            &header_only_library(),
+        ),
     ])
 }
 
