@@ -168,6 +168,11 @@ pub enum UserCommand {
         /// whole run). Put it in a batch script that may be requeued.
         #[arg(long)]
         resume: bool,
+        /// The wall-clock limit of one run, in s: a run that takes longer is recorded as
+        /// failed (runs.csv's failure column) and the sweep goes on; a run that does not
+        /// return from an FMU call for twice as long ends the command (--resume goes on).
+        #[arg(long, value_name = "SECONDS", value_parser = positive_seconds)]
+        run_timeout: Option<f64>,
     },
     /// Joins sweep shards into exactly the rows of the whole sweep; fails on a missing or
     /// repeated run.
@@ -541,6 +546,7 @@ pub fn execute(command: UserCommand, source: &dyn FmuSource) -> Result<()> {
             shards,
             fmu,
             resume,
+            run_timeout,
         } => {
             let sw = sweep::Sweep::load(&file)?;
             let shard = match shard {
@@ -566,9 +572,18 @@ pub fn execute(command: UserCommand, source: &dyn FmuSource) -> Result<()> {
                 fmu,
                 progress: true,
                 resume,
+                run_timeout: run_timeout.map(std::time::Duration::from_secs_f64),
             };
             let s = sweep::run(&sw, &out, &options)?;
             print_summary(&s, &out);
+            if s.failed > 0 {
+                bail!(
+                    "{} of {} runs failed: their rows in {} say why (the failure column)",
+                    s.failed,
+                    s.runs,
+                    out.join("runs.csv").display()
+                );
+            }
             Ok(())
         }
         UserCommand::EstimatorSweep {
@@ -695,6 +710,14 @@ pub fn execute(command: UserCommand, source: &dyn FmuSource) -> Result<()> {
             }
             Ok(())
         }
+    }
+}
+
+/// A duration in s that is finite and above 0 (`--run-timeout`).
+fn positive_seconds(text: &str) -> std::result::Result<f64, String> {
+    match text.parse::<f64>() {
+        Ok(v) if v.is_finite() && v > 0.0 => Ok(v),
+        _ => Err(format!("{text}: give a duration in s above 0")),
     }
 }
 

@@ -342,7 +342,8 @@ fn the_new_parameters_come_last_and_runs_csv_has_their_columns() {
     assert_eq!(names[..24], EARLIER);
     assert_eq!(names[24..], ["actuator_lag", "cart_friction"]);
     let h = header();
-    assert_eq!(h.len(), 1 + 26 + METRICS.len());
+    assert_eq!(h.len(), 1 + 26 + METRICS.len() + 1);
+    assert_eq!(h.last().map(String::as_str), Some("failure"));
     assert_eq!(h[25..27], ["actuator_lag", "cart_friction"]);
     assert_eq!(h[27], METRICS[0]);
 }

@@ -46,6 +46,10 @@ impl Description {
     /// Exchange only), and variables that share a name or a value reference where the standard
     /// forbids it, are refused with a one-line reason naming `shown`.
     pub fn read(xml: &str, shown: &str) -> Result<Self> {
+        Self::read_checked(xml, shown).map_err(archive::one_line)
+    }
+
+    fn read_checked(xml: &str, shown: &str) -> Result<Self> {
         let root: Root = quick_xml::de::from_str(xml).map_err(|e| {
             anyhow!("{shown}: modelDescription.xml is not an FMI model description: {e}")
         })?;

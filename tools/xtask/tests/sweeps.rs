@@ -15,6 +15,7 @@ fn options(shard: Option<Shard>, threads: usize, fmu: &Path) -> Options {
         fmu: Some(fmu.to_path_buf()),
         progress: false,
         resume: false,
+        run_timeout: None,
     }
 }
 

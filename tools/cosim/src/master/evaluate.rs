@@ -27,6 +27,22 @@ pub fn evaluate(
     Ok(simulate(controller, scenario, plant, stop_on_fall, observe)?.0)
 }
 
+/// [`evaluate`] with nothing observed, ended with an error once it has run longer than `limit`
+/// of wall-clock time ([`ClosedLoop::within`]).
+pub fn evaluate_within(
+    kind: ControllerKind,
+    fmu: Option<&Fmu>,
+    scenario: &Scenario,
+    plant: PlantKind,
+    stop_on_fall: bool,
+    limit: std::time::Duration,
+) -> Result<Outcome> {
+    let plant = LoopPlant::new(scenario, plant)?;
+    let controller = Controller::Kind(kind, fmu);
+    let run = ClosedLoop::new(controller, scenario, plant, stop_on_fall)?.within(limit);
+    Ok(run.run(&mut |_| Ok(()))?.0)
+}
+
 /// Runs two evaluations (as [`evaluate`] each, with nothing observed) in lockstep, period by
 /// period, and steps their plants together where both are analytic with the same substeps
 /// ([`AnalyticPlant::step_pair`]): the two integrators' chains of dependent operations then

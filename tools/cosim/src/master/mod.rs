@@ -213,6 +213,8 @@ pub struct ClosedLoop<'a> {
     t_end: f64,
     /// The index of the next communication point: also the number of periods stepped.
     k: u64,
+    /// The wall-clock time by which the run must have ended ([`ClosedLoop::within`]).
+    deadline: Option<(std::time::Instant, std::time::Duration)>,
 }
 
 impl<'a> ClosedLoop<'a> {
@@ -279,7 +281,16 @@ impl<'a> ClosedLoop<'a> {
             last_unbalanced: None,
             t_end: 0.0,
             k: 0,
+            deadline: None,
         })
+    }
+
+    /// The loop, ended with an error by [`ClosedLoop::control`] once it has run longer than
+    /// `limit` of wall-clock time from now (checked every [`DEADLINE_CHECK`] periods: a call
+    /// into an FMU that never returns is not ended by this).
+    pub fn within(mut self, limit: std::time::Duration) -> Self {
+        self.deadline = Some((std::time::Instant::now() + limit, limit));
+        self
     }
 
     /// The names of the outputs every [`Sample`] carries ([`ControlLaw::output_names`]).
@@ -298,6 +309,16 @@ impl<'a> ClosedLoop<'a> {
     pub fn control(&mut self, observe: &mut dyn FnMut(&Sample<'_>) -> Result<()>) -> Result<bool> {
         let (k, h) = (self.k, self.h);
         let t = k as f64 * h;
+        if let Some((deadline, limit)) = self.deadline {
+            if k % DEADLINE_CHECK == 0 && std::time::Instant::now() > deadline {
+                anyhow::bail!(
+                    "{}: ran longer than the run timeout of {} s (at t = {t} s of {} s)",
+                    self.name,
+                    limit.as_secs_f64(),
+                    self.steps as f64 * h
+                );
+            }
+        }
         let m = measure(self.plant.get(), self.scenario, self.wants_x2_dot, t);
         let seen = match self.first.take() {
             Some(seen) => seen,
@@ -405,6 +426,10 @@ impl<'a> ClosedLoop<'a> {
         self.finish().0
     }
 }
+
+/// How many periods go between two looks at the clock of a run with a deadline
+/// ([`ClosedLoop::within`]).
+pub const DEADLINE_CHECK: u64 = 256;
 
 /// Runs `controller` on `scenario` with `plant` to the end (the stop time, or with
 /// `stop_on_fall` the first point where the pole has fallen); `observe` sees every point. Returns

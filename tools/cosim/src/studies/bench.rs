@@ -273,6 +273,7 @@ pub fn run(fmu: &Path, sweep: Option<&Path>, python: Option<&Path>) -> Result<()
             fmu: Some(fmu_path.to_path_buf()),
             progress: false,
             resume: false,
+            run_timeout: None,
         };
         let s = crate::studies::sweep::run(&sw, out.path(), &options)?;
         println!(

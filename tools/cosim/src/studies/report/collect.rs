@@ -231,7 +231,7 @@ fn run_sample(
     let t = Instant::now();
     // The report owns its folders: rows an interrupted report left are run again.
     let _ = std::fs::remove_file(dir.join(sweep::partial::PARTIAL));
-    let (_, outcomes) = sweep::run_with_outcomes(
+    let (summary, outcomes) = sweep::run_with_outcomes(
         &sw,
         dir,
         &sweep::Options {
@@ -240,8 +240,16 @@ fn run_sample(
             fmu: Some(fmu.to_path_buf()),
             progress: true,
             resume: false,
+            run_timeout: None,
         },
     )?;
+    // A failed run has no figures for the report: the report fails with it.
+    anyhow::ensure!(
+        summary.failed == 0,
+        "the sample {name}: {} runs failed ({} says why)",
+        summary.failed,
+        dir.join("runs.csv").display()
+    );
     let draws = (0..sw.len()).map(|i| sw.draw(i)).max().map_or(0, |d| d + 1);
     Ok(SampleReport {
         name: name.into(),

@@ -109,6 +109,7 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<Summary> {
     std::fs::create_dir_all(out)
         .with_context(|| format!("creating the output folder {}", out.display()))?;
     write_rows(&out.join("runs.csv"), &header, &rows)?;
+    let controllers = aggregate(&header, &rows)?;
     let summary = Summary {
         description,
         sweep_hash: first.and_then(|f| f.sweep_hash),
@@ -119,7 +120,8 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<Summary> {
         wall_time_s: wall,
         threads,
         periods_per_second: periods as f64 / wall,
-        controllers: aggregate(&header, &rows)?,
+        failed: controllers.values().map(|c| c.failed).sum(),
+        controllers,
     };
     write_summary(&out.join("summary.json"), &summary)?;
     Ok(summary)

@@ -25,6 +25,11 @@ pub struct ControllerSummary {
     pub max_rms_error_after_5s: f64,
     /// Largest `time_outside_bound` of the raw command, in s.
     pub max_time_outside_bound: f64,
+    /// Runs that failed (an error, or longer than `--run-timeout`: the `failure` column says
+    /// why); counted among `runs`, never as balanced. Absent in summaries written before it
+    /// was recorded.
+    #[serde(default)]
+    pub failed: usize,
 }
 
 /// `summary.json`.
@@ -51,6 +56,9 @@ pub struct Summary {
     pub threads: usize,
     /// Control periods per second of wall time, over the runs made by the last command.
     pub periods_per_second: f64,
+    /// Runs that failed, of every controller ([`ControllerSummary::failed`]).
+    #[serde(default)]
+    pub failed: usize,
     /// Aggregates per controller.
     pub controllers: BTreeMap<String, ControllerSummary>,
 }
@@ -60,8 +68,23 @@ pub fn header() -> Vec<String> {
     std::iter::once("id")
         .chain(PARAMETERS.iter().map(|(k, _)| *k))
         .chain(METRICS)
+        .chain([FAILURE])
         .map(String::from)
         .collect()
+}
+
+/// The last column of `runs.csv`: why the run failed, empty for a run that ended (fallen or
+/// not).
+pub const FAILURE: &str = "failure";
+
+/// The row of the run `id` of parameter values `values` that failed for `reason` (one line):
+/// its metrics empty.
+pub(super) fn failed_row(id: usize, values: &[RunValue], reason: &str) -> Vec<String> {
+    let mut r = vec![id.to_string()];
+    r.extend(values.iter().map(|v| v.to_string()));
+    r.extend(METRICS.iter().map(|_| String::new()));
+    r.push(reason.replace(['\n', '\r'], " "));
+    r
 }
 
 pub(super) fn row(id: usize, values: &[RunValue], o: &Outcome) -> Vec<String> {
@@ -80,6 +103,7 @@ pub(super) fn row(id: usize, values: &[RunValue], o: &Outcome) -> Vec<String> {
         format!("{:?}", o.max_abs_x1),
         format!("{:?}", o.balance_time),
         o.periods.to_string(),
+        String::new(),
     ]);
     r
 }
@@ -102,12 +126,17 @@ pub fn aggregate(
         col("rms_error_after_5s")?,
         col("time_outside_bound")?,
     );
+    let failure = header.iter().position(|h| h == FAILURE);
     // (summary, balanced runs, sum and count of the RMS errors of the runs that did not fall)
     let mut map: BTreeMap<String, (ControllerSummary, usize, f64, usize)> = BTreeMap::new();
     for r in rows {
         let f = |i: usize| r[i].parse::<f64>().unwrap_or(f64::NAN);
         let entry = map.entry(r[c].clone()).or_default();
         entry.0.runs += 1;
+        if failure.is_some_and(|i| !r[i].is_empty()) {
+            entry.0.failed += 1;
+            continue;
+        }
         let fallen = r[fell] == "true";
         entry.0.fell += usize::from(fallen);
         entry.0.max_time_outside_bound = entry.0.max_time_outside_bound.max(f(out));
