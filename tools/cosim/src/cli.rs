@@ -661,7 +661,7 @@ pub fn execute(command: UserCommand, source: &dyn FmuSource) -> Result<()> {
                 stop_time,
                 step_size,
                 no_initial_exchange,
-                limits: crate::import::ImportLimits::DEFAULT,
+                limits: crate::import::ImportLimits::configured(),
                 progress: true,
             };
             let name = file

@@ -313,3 +313,65 @@ fn an_interrupted_sweep_says_so_keeps_its_finished_runs_and_resumes_to_the_same_
         );
     }
 }
+
+#[test]
+fn a_sweep_with_runs_past_the_run_timeout_writes_them_as_failed_and_exits_with_1() {
+    let d = tempfile::tempdir().unwrap();
+    let file = d.path().join("long.toml");
+    std::fs::write(
+        &file,
+        "description = \"long\"\n[parameters]\ncontroller = \"lqr\"\nplant = \"analytic\"\nstop_time = [1.0, 20000.0]\n",
+    )
+    .unwrap();
+    let out = d.path().join("out");
+    let m = fails(sweep(&file, &out, &["--run-timeout", "0.3"]));
+    assert!(m.contains("1 of 2 runs failed"), "{m}");
+    let rows = std::fs::read_to_string(out.join("runs.csv")).unwrap();
+    assert!(
+        rows.contains("ran longer than the run timeout of 0.3 s"),
+        "{rows}"
+    );
+    assert!(!out.join("runs.partial.csv").exists());
+    let m = fails(sweep(&file, &out, &["--run-timeout", "0"]));
+    assert!(m.contains("give a duration in s above 0"), "{m}");
+}
+
+#[test]
+fn import_limits_are_options_of_the_command_line() {
+    let d = tempfile::tempdir().unwrap();
+    // An archive of five entries: within the default limits it fails later, for want of a
+    // model description.
+    let fmu = d.path().join("five.fmu");
+    let mut zip = zip::ZipWriter::new(std::fs::File::create(&fmu).unwrap());
+    for i in 0..5 {
+        zip.start_file(
+            format!("resources/{i}.txt"),
+            zip::write::SimpleFileOptions::default(),
+        )
+        .unwrap();
+        std::io::Write::write_all(&mut zip, b"x").unwrap();
+    }
+    zip.finish().unwrap();
+    let input = d.path().join("in.csv");
+    std::fs::write(&input, "time,u\n0,0\n1,0\n").unwrap();
+    let open_loop = |limits: &[&str]| {
+        let mut c = program();
+        c.args(limits)
+            .arg("open-loop")
+            .arg(&fmu)
+            .arg("--input")
+            .arg(&input)
+            .arg("--output")
+            .arg(d.path().join("out.csv"));
+        c
+    };
+    let m = fails(open_loop(&[]));
+    assert!(m.contains("has no modelDescription.xml"), "{m}");
+    let m = fails(open_loop(&["--import-limit", "max_entries=3"]));
+    assert!(m.contains("5 entries, more than the limit of 3"), "{m}");
+    let m = fails(open_loop(&["--import-limit", "max_entrys=3"]));
+    assert!(
+        m.contains("no field max_entrys; the fields are max_unpacked_bytes"),
+        "{m}"
+    );
+}

@@ -44,9 +44,77 @@ impl ImportLimits {
     };
 }
 
+/// The limits [`ImportLimits::configured`] gives, once a program has set them.
+static CONFIGURED: std::sync::OnceLock<ImportLimits> = std::sync::OnceLock::new();
+
+impl ImportLimits {
+    /// The field names, as [`ImportLimits::set`] takes them.
+    pub const FIELDS: [&'static str; 6] = [
+        "max_unpacked_bytes",
+        "max_ratio",
+        "max_entries",
+        "max_description_bytes",
+        "max_depth",
+        "max_variables",
+    ];
+
+    /// Sets the field `setting` names (`FIELD=VALUE`, e.g. `max_unpacked_bytes=4e9`; a whole
+    /// number at least 1, written as an integer or in exponent form) to its value; the error
+    /// names the setting and, for an unknown field, lists the fields.
+    pub fn set(&mut self, setting: &str) -> Result<()> {
+        let Some((field, value)) = setting.split_once('=') else {
+            bail!(
+                "import limit {setting}: write FIELD=VALUE, a FIELD of {}",
+                Self::FIELDS.join(", ")
+            );
+        };
+        let (field, text) = (field.trim(), value.trim());
+        let number = text
+            .parse::<u64>()
+            .ok()
+            .or_else(|| {
+                let v = text.parse::<f64>().ok()?;
+                (v.fract() == 0.0 && v >= 1.0 && v < u64::MAX as f64).then_some(v as u64)
+            })
+            .filter(|&v| v >= 1)
+            .ok_or_else(|| {
+                anyhow::anyhow!("import limit {setting}: {text} is not a whole number at least 1")
+            })?;
+        let size = |v: u64| usize::try_from(v).unwrap_or(usize::MAX);
+        match field {
+            "max_unpacked_bytes" => self.max_unpacked_bytes = number,
+            "max_ratio" => self.max_ratio = number,
+            "max_entries" => self.max_entries = size(number),
+            "max_description_bytes" => self.max_description_bytes = number,
+            "max_depth" => self.max_depth = size(number),
+            "max_variables" => self.max_variables = size(number),
+            _ => bail!(
+                "import limit {setting}: no field {field}; the fields are {}",
+                Self::FIELDS.join(", ")
+            ),
+        }
+        Ok(())
+    }
+
+    /// The limits of this program: the ones set once by [`ImportLimits::configure`] (the command
+    /// line's `--import-limit`), else [`ImportLimits::DEFAULT`]. [`crate::Fmu::load`] and
+    /// [`Default`] use them.
+    pub fn configured() -> Self {
+        CONFIGURED.get().copied().unwrap_or(Self::DEFAULT)
+    }
+
+    /// Makes `limits` the program's ([`ImportLimits::configured`]); refused once they are set.
+    pub fn configure(limits: Self) -> Result<()> {
+        CONFIGURED
+            .set(limits)
+            .map_err(|_| anyhow::anyhow!("the import limits are set already"))
+    }
+}
+
 impl Default for ImportLimits {
+    /// [`ImportLimits::configured`].
     fn default() -> Self {
-        Self::DEFAULT
+        Self::configured()
     }
 }
 

@@ -587,10 +587,11 @@ impl Drop for Instance<'_> {
 
 impl Fmu {
     /// Unzips `path` into a temporary folder, reads the model description and loads the binary
-    /// of this platform, within the default [`ImportLimits`]. An FMU of a version or kind this
-    /// importer cannot run (FMI 1.0, Model Exchange only) is refused with a one-line reason.
+    /// of this platform, within the program's limits ([`ImportLimits::configured`]). An FMU of a
+    /// version or kind this importer cannot run (FMI 1.0, Model Exchange only) is refused with a
+    /// one-line reason.
     pub fn load(path: &Path) -> Result<Self> {
-        Self::load_with(path, &ImportLimits::DEFAULT)
+        Self::load_with(path, &ImportLimits::configured())
     }
 
     /// [`Fmu::load`] within `limits`. Nothing of the FMU is trusted before it is loaded: the

@@ -4,6 +4,7 @@
 
 use clap::Parser;
 use prnn_cosim::cli::{execute, exit_status, Find, UserCommand};
+use prnn_cosim::import::ImportLimits;
 
 #[derive(Parser)]
 #[command(
@@ -14,12 +15,28 @@ use prnn_cosim::cli::{execute, exit_status, Find, UserCommand};
 struct Cli {
     #[command(subcommand)]
     command: UserCommand,
+    /// A limit every FMU and SSP file the command loads is held to, FIELD=VALUE (repeatable):
+    /// max_unpacked_bytes (default 1073741824), max_ratio (1000), max_entries (10000),
+    /// max_description_bytes (67108864), max_depth (256), max_variables (100000).
+    #[arg(long = "import-limit", value_name = "FIELD=VALUE", global = true)]
+    import_limits: Vec<String>,
 }
 
 fn main() -> std::process::ExitCode {
     restore_sigpipe();
     prnn_cosim::cleanup::on_interrupt();
-    exit_status(execute(Cli::parse().command, &Find))
+    let cli = Cli::parse();
+    let configured = (|| {
+        let mut limits = ImportLimits::DEFAULT;
+        for setting in &cli.import_limits {
+            limits.set(setting)?;
+        }
+        ImportLimits::configure(limits)
+    })();
+    if let Err(e) = configured {
+        return exit_status(Err(e));
+    }
+    exit_status(execute(cli.command, &Find))
 }
 
 /// A closed stdout (`prnn-cosim run ... --json | head`) ends the program quietly, as it ends
