@@ -164,6 +164,16 @@ impl<M: CoSimModel> Default for V3<M> {
 impl<M: CoSimModel> V3<M> {
     /// Instantiates and enters initialization mode.
     pub fn new() -> Self {
+        let fmu = Self::instantiated();
+        assert_eq!(
+            f3::fmi3EnterInitializationMode::<M>(fmu.0, 0, 0.0, 0.0, 0, 0.0),
+            FMI3_OK
+        );
+        fmu
+    }
+
+    /// Instantiates, and stays in the Instantiated state.
+    pub fn instantiated() -> Self {
         let token = CString::new(M::guid()).unwrap();
         // SAFETY: valid strings; NULL resource path, callbacks and intermediate variables.
         let c = unsafe {
@@ -183,10 +193,6 @@ impl<M: CoSimModel> V3<M> {
             )
         };
         assert!(!c.is_null());
-        assert_eq!(
-            f3::fmi3EnterInitializationMode::<M>(c, 0, 0.0, 0.0, 0, 0.0),
-            FMI3_OK
-        );
         Self(c, PhantomData)
     }
 }

@@ -9,10 +9,8 @@ use fmi_export::fmi2::api as f2;
 use fmi_export::fmi2::types::*;
 use fmi_export::fmi3::api as f3;
 use fmi_export::fmi3::types::*;
-use fmi_export::CoSimModel;
 use harness::{vr, Fmi, V2, V3};
 use prnn_abc_fmu::PrnnAbcModel as M;
-use std::ffi::CString;
 
 /// A Real getter of FMI 2.0 on `vrs`: its status.
 fn get_real2(c: fmi2Component, vrs: &[u32]) -> fmi2Status {
@@ -49,25 +47,7 @@ fn an_output_is_never_set_in_either_version_before_or_after_initialization() {
 #[test]
 fn an_output_has_no_value_before_initialization_in_fmi3() {
     // check_gettable: in Instantiated only variables with a start value have one.
-    let token = CString::new(M::guid()).unwrap();
-    // SAFETY: valid strings; no callbacks.
-    let c = unsafe {
-        f3::fmi3InstantiateCoSimulation::<M>(
-            c"instantiated".as_ptr(),
-            token.as_ptr(),
-            std::ptr::null(),
-            0,
-            0,
-            0,
-            0,
-            std::ptr::null(),
-            0,
-            std::ptr::null_mut(),
-            None,
-            None,
-        )
-    };
-    assert!(!c.is_null());
+    let c = V3::<M>::instantiated().0;
     let get = |name: &str| {
         let (r, mut v) = (vr::<M>(name), f64::NAN);
         // SAFETY: one-element arrays.

@@ -443,7 +443,7 @@ pub fn execute(command: UserCommand, source: &dyn FmuSource) -> Result<()> {
                     );
                     let plant_fmu = import::Fmu::load(&path)?;
                     let csv = out.join(format!("{stem}-fmu-{}.csv", plant_fmu.model_name));
-                    let (r, stream) = streamed(&out, &csv, &sc, |sink| {
+                    let (r, stream) = streamed(&csv, &sc, |sink| {
                         run::run_controller_with_plant_fmu_into(
                             controller,
                             &plant_fmu,
@@ -463,7 +463,7 @@ pub fn execute(command: UserCommand, source: &dyn FmuSource) -> Result<()> {
                 let mut written = Vec::new();
                 for &kind in &plants {
                     let csv = out.join(format!("{stem}-{}.csv", kind.name()));
-                    let (r, stream) = streamed(&out, &csv, &sc, |sink| {
+                    let (r, stream) = streamed(&csv, &sc, |sink| {
                         run::run_controller_into(controller, &sc, kind, sink)
                     })?;
                     runs.push(r);
@@ -515,7 +515,7 @@ pub fn execute(command: UserCommand, source: &dyn FmuSource) -> Result<()> {
             };
             // The rows go to the file as they are made (through a temporary name, renamed
             // when the run has succeeded): bounded memory however long the run.
-            let stream: std::cell::RefCell<Option<output::CsvStream>> = Default::default();
+            let csv = output::LazyCsv::new(&out_csv);
             open_loop::run_with(
                 &fmu,
                 &table,
@@ -523,18 +523,10 @@ pub fn execute(command: UserCommand, source: &dyn FmuSource) -> Result<()> {
                 step_size,
                 &parse_starts(&starts, |name, text| fmu.parse_start(name, text))?,
                 recording,
-                &mut |columns| {
-                    if let Some(dir) = out_csv.parent().filter(|d| !d.as_os_str().is_empty()) {
-                        create_out_dir(dir)?;
-                    }
-                    *stream.borrow_mut() = Some(output::CsvStream::create(&out_csv, columns)?);
-                    Ok(())
-                },
-                &mut |row| stream.borrow_mut().as_mut().expect("started").row(row),
+                &mut |columns| csv.start(columns),
+                &mut |row| csv.row(row),
             )?;
-            let stream = stream.into_inner().expect("started");
-            let rows = stream.rows();
-            stream.finish()?;
+            let rows = csv.finish()?;
             println!("wrote {} ({rows} rows)", out_csv.display());
             Ok(())
         }
@@ -671,20 +663,14 @@ pub fn execute(command: UserCommand, source: &dyn FmuSource) -> Result<()> {
             let csv = out.join(format!("{name}.csv"));
             // The rows go to the file as they are made: bounded memory however long the run.
             // Nothing is written before the system has passed its checks and is instantiated.
-            let stream: std::cell::RefCell<Option<output::CsvStream>> = Default::default();
+            let stream = output::LazyCsv::new(&csv);
             crate::master::ssp::run_with(
                 &file,
                 &options,
-                &mut |columns| {
-                    create_out_dir(&out)?;
-                    *stream.borrow_mut() = Some(output::CsvStream::create(&csv, columns)?);
-                    Ok(())
-                },
-                &mut |row| stream.borrow_mut().as_mut().expect("started").row(row),
+                &mut |columns| stream.start(columns),
+                &mut |row| stream.row(row),
             )?;
-            let stream = stream.into_inner().expect("started");
-            let rows = stream.rows();
-            stream.finish()?;
+            let rows = stream.finish()?;
             println!("wrote {} ({rows} rows)", csv.display());
             Ok(())
         }
@@ -724,15 +710,14 @@ fn positive_seconds(text: &str) -> std::result::Result<f64, String> {
 /// How many rows of a streamed run stay in memory for its plot.
 const PLOTTED_ROWS: usize = 20_000;
 
-/// Runs `f` with its rows streamed to the CSV file `csv` (the folder `out` made with the first
-/// row; a progress bar on stderr for a run of 10^5 points or more); the run and its stream, to
-/// be finished when every run of the command has succeeded.
+/// Runs `f` with its rows streamed to the CSV file `csv` (its folder made with the first row; a
+/// progress bar on stderr for a run of 10^5 points or more); the run and its file, to be
+/// finished when every run of the command has succeeded.
 fn streamed(
-    out: &std::path::Path,
     csv: &std::path::Path,
     scenario: &Scenario,
     f: impl FnOnce(&mut run::RowSink<'_>) -> Result<run::RunResult>,
-) -> Result<(run::RunResult, output::CsvStream)> {
+) -> Result<(run::RunResult, output::LazyCsv)> {
     let points = scenario.steps() + 1;
     let bar = (points >= 100_000).then(|| {
         let b = indicatif::ProgressBar::new(points);
@@ -744,32 +729,21 @@ fn streamed(
         );
         b
     });
-    let stream: std::cell::RefCell<Option<output::CsvStream>> = Default::default();
+    let stream = output::LazyCsv::new(csv);
     let result = f(&mut run::RowSink {
-        start: &mut |columns| {
-            create_out_dir(out)?;
-            *stream.borrow_mut() = Some(output::CsvStream::create(csv, columns)?);
-            Ok(())
-        },
+        start: &mut |columns| stream.start(columns),
         row: &mut |row| {
             if let Some(b) = &bar {
                 b.inc(1);
             }
-            stream.borrow_mut().as_mut().expect("started").row(row)
+            stream.row(row)
         },
         keep: PLOTTED_ROWS,
     });
     if let Some(b) = bar {
         b.finish_and_clear();
     }
-    let r = result?;
-    Ok((r, stream.into_inner().expect("started")))
-}
-
-/// Creates the output folder `out` (and its parents); the error names it.
-fn create_out_dir(out: &std::path::Path) -> Result<()> {
-    std::fs::create_dir_all(out)
-        .with_context(|| format!("creating the output folder {}", out.display()))
+    Ok((result?, stream))
 }
 
 /// The first communication point at which the pole of `r` has fallen (|x1| reached pi/2, or the

@@ -122,13 +122,6 @@ impl Default for ImportLimits {
 /// a small file of repeated bytes compresses well and is harmless.
 const RATIO_FLOOR: u64 = 1 << 20;
 
-/// Reads the archive file `path` and unpacks it into the folder `into`: [`Archive::open`] then
-/// [`Archive::unpack`], the archive named by its path in every message.
-pub fn unpack(path: &Path, into: &Path, limits: &ImportLimits) -> Result<()> {
-    let bytes = read_file(path, limits)?;
-    Archive::open(&bytes, &path.display().to_string(), limits)?.unpack(into)
-}
-
 /// The bytes of the archive file `path`, refused unread if it is larger than
 /// [`ImportLimits::max_unpacked_bytes`].
 pub fn read_file(path: &Path, limits: &ImportLimits) -> Result<Vec<u8>> {
@@ -405,7 +398,7 @@ impl Le<'_> {
 
 /// The one-line error for an archive `shown` (an FMU or SSP file) that cannot be read: "not a
 /// zip archive" for a file that is none, else what went wrong, without the zip library's terms.
-pub fn unzip_error(shown: &str, e: zip::result::ZipError) -> anyhow::Error {
+fn unzip_error(shown: &str, e: zip::result::ZipError) -> anyhow::Error {
     match e {
         zip::result::ZipError::InvalidArchive(_) | zip::result::ZipError::UnsupportedArchive(_) => {
             anyhow::anyhow!(

@@ -180,6 +180,55 @@ impl Drop for CsvStream {
     }
 }
 
+/// A CSV file begun only once its columns are known, for the callbacks of a streamed run
+/// (`start` with the columns, `row` with each row): [`LazyCsv::start`] makes its folder and a
+/// [`CsvStream`], [`LazyCsv::finish`] renames it into place. A run that fails before its first
+/// row leaves no file and no folder made for it.
+pub struct LazyCsv {
+    path: PathBuf,
+    stream: std::cell::RefCell<Option<CsvStream>>,
+}
+
+impl LazyCsv {
+    /// The file `path`, not yet begun.
+    pub fn new(path: &Path) -> Self {
+        Self {
+            path: path.to_path_buf(),
+            stream: Default::default(),
+        }
+    }
+
+    /// Makes the file's folder (the error names it) and begins the file with `columns`.
+    pub fn start(&self, columns: &[String]) -> Result<()> {
+        if let Some(dir) = self.path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir)
+                .with_context(|| format!("creating the output folder {}", dir.display()))?;
+        }
+        *self.stream.borrow_mut() = Some(CsvStream::create(&self.path, columns)?);
+        Ok(())
+    }
+
+    /// Appends one row.
+    pub fn row(&self, row: &[f64]) -> Result<()> {
+        self.stream
+            .borrow_mut()
+            .as_mut()
+            .context("a row before the columns")?
+            .row(row)
+    }
+
+    /// Renames the whole file into place; the rows it holds.
+    pub fn finish(self) -> Result<u64> {
+        let stream = self
+            .stream
+            .into_inner()
+            .with_context(|| format!("{}: the run gave no columns", self.path.display()))?;
+        let rows = stream.rows();
+        stream.finish()?;
+        Ok(rows)
+    }
+}
+
 /// Writes `columns` and `rows` as CSV, whole: a header of quoted names, then plain numbers.
 pub fn write_csv(path: &Path, columns: &[String], rows: &[Vec<f64>]) -> Result<()> {
     let mut w = csv::WriterBuilder::new()
